@@ -1,0 +1,81 @@
+cmake_minimum_required(VERSION 3.25)
+file(STRINGS include/apes/core/version.hpp apes_version_line REGEX "define APES_VERSION_STRING")
+string(REGEX MATCH "[0-9]+\\.[0-9]+\\.[0-9]+" apes_version "${apes_version_line}")
+project(apes VERSION ${apes_version} LANGUAGES CXX
+        DESCRIPTION "Header-only C++20 toolkit for skill transfer in RL with priors, hierarchy and information asymmetry")
+
+option(APES_BUILD_TESTS "Build the test suite" ${PROJECT_IS_TOP_LEVEL})
+option(APES_BUILD_EXAMPLES "Build the examples and the apes command" ${PROJECT_IS_TOP_LEVEL})
+option(APES_BUILD_BENCHMARKS "Build the benchmarks (needs libbenchmark-dev)" ${PROJECT_IS_TOP_LEVEL})
+option(APES_WITH_STACK "Build the Bullet Stack domain (apes::stack)" ON)
+option(APES_USE_BLAS "Route Eigen's gemm to OpenBLAS (EIGEN_USE_BLAS)" OFF)
+option(APES_OPENMP "Let Eigen's gemm use both cores through OpenMP" ON)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+
+# --- apes::apes: the header-only library --------------------------------------------------------
+add_library(apes INTERFACE)
+add_library(apes::apes ALIAS apes)
+target_compile_features(apes INTERFACE cxx_std_20)
+target_include_directories(apes INTERFACE
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_link_libraries(apes INTERFACE Eigen3::Eigen)
+
+# --- apes::stack: adds Bullet ---------------------------------------------------------------
+if(APES_WITH_STACK)
+  find_package(PkgConfig REQUIRED)
+  pkg_check_modules(BULLET REQUIRED IMPORTED_TARGET GLOBAL bullet)
+  add_library(apes_stack INTERFACE)
+  add_library(apes::stack ALIAS apes_stack)
+  set_target_properties(apes_stack PROPERTIES EXPORT_NAME stack)
+  target_link_libraries(apes_stack INTERFACE apes PkgConfig::BULLET)
+endif()
+
+# --- build settings shared by everything this project compiles itself -------------------------
+add_library(apes_build_flags INTERFACE)
+target_compile_options(apes_build_flags INTERFACE -Wall -Wextra -Wpedantic
+  $<$<CONFIG:Release>:-march=native>)
+if(APES_OPENMP)
+  find_package(OpenMP REQUIRED)
+  target_link_libraries(apes_build_flags INTERFACE OpenMP::OpenMP_CXX)
+endif()
+if(APES_USE_BLAS)
+  find_package(BLAS REQUIRED)
+  target_compile_definitions(apes_build_flags INTERFACE EIGEN_USE_BLAS)
+  target_link_libraries(apes_build_flags INTERFACE ${BLAS_LIBRARIES})
+endif()
+
+if(APES_BUILD_EXAMPLES)
+  add_subdirectory(apps)
+  add_subdirectory(examples)
+endif()
+if(APES_BUILD_BENCHMARKS)
+  add_subdirectory(benchmarks)
+endif()
+if(APES_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+
+# --- install and package config -------------------------------------------------------------
+install(DIRECTORY include/apes DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+set(apes_targets apes)
+if(APES_WITH_STACK)
+  list(APPEND apes_targets apes_stack)
+endif()
+install(TARGETS ${apes_targets} EXPORT apesTargets)
+install(EXPORT apesTargets NAMESPACE apes:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/apes)
+configure_package_config_file(cmake/apesConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/apesConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/apes)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/apesConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion ARCH_INDEPENDENT)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/apesConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/apesConfigVersion.cmake
+  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/apes)

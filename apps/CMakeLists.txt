@@ -1,0 +1,10 @@
+# The apes command-line front end: apps/apes/*.cpp.
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+file(GLOB apes_cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/apes/*.cpp)
+if(apes_cli_sources)
+  add_executable(apes_cli ${apes_cli_sources})
+  set_target_properties(apes_cli PROPERTIES OUTPUT_NAME apes RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+  target_link_libraries(apes_cli PRIVATE apes::apes apes_build_flags CLI11::CLI11 nlohmann_json::nlohmann_json)
+  install(TARGETS apes_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endif()

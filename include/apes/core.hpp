@@ -1,0 +1,6 @@
+// Layer core/: aliases, errors, random numbers.
+#pragma once
+#include "apes/core/error.hpp"
+#include "apes/core/rng.hpp"
+#include "apes/core/types.hpp"
+#include "apes/core/version.hpp"

@@ -1,0 +1,34 @@
+find_package(Catch2 2 REQUIRED)
+include(Catch)
+
+# One Catch2 main, compiled once.
+add_library(apes_catch_main STATIC catch_main.cpp)
+target_link_libraries(apes_catch_main PUBLIC Catch2::Catch2 apes::apes apes_build_flags)
+
+# Each folder under tests/ that holds test_*.cpp files is one test executable, named for the layer
+# (tests/autodiff/*.cpp -> apes_test_autodiff). Adding a test file needs no edit here.
+file(GLOB apes_test_dirs LIST_DIRECTORIES true CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*)
+foreach(dir ${apes_test_dirs})
+  if(NOT IS_DIRECTORY ${dir})
+    continue()
+  endif()
+  get_filename_component(layer ${dir} NAME)
+  file(GLOB sources CONFIGURE_DEPENDS ${dir}/test_*.cpp)
+  if(NOT sources)
+    continue()
+  endif()
+  add_executable(apes_test_${layer} ${sources})
+  target_link_libraries(apes_test_${layer} PRIVATE apes_catch_main)
+  if(EXISTS ${dir}/extra.cmake)
+    include(${dir}/extra.cmake)  # a layer's own needs (libraries, definitions)
+  endif()
+  catch_discover_tests(apes_test_${layer} TEST_PREFIX "${layer}/")
+endforeach()
+
+# The consumer project: install apes into a scratch prefix, then build a separate project against it.
+add_test(NAME "consumer: find_package(apes) from an install builds and runs"
+  COMMAND ${CMAKE_COMMAND}
+    -DAPES_SOURCE=${PROJECT_SOURCE_DIR} -DAPES_BUILD=${PROJECT_BINARY_DIR}
+    -DWORK=${CMAKE_CURRENT_BINARY_DIR}/consumer-work
+    -DGENERATOR=${CMAKE_GENERATOR}
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
