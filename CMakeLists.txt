@@ -19,6 +19,7 @@ include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3 REQUIRED)
 
 # --- apes::apes: the header-only library --------------------------------------------------------
 add_library(apes INTERFACE)
@@ -27,7 +28,7 @@ target_compile_features(apes INTERFACE cxx_std_20)
 target_include_directories(apes INTERFACE
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
-target_link_libraries(apes INTERFACE Eigen3::Eigen)
+target_link_libraries(apes INTERFACE Eigen3::Eigen nlohmann_json::nlohmann_json)
 
 # --- apes::stack: adds Bullet ---------------------------------------------------------------
 if(APES_WITH_STACK)
@@ -42,7 +43,10 @@ endif()
 # --- build settings shared by everything this project compiles itself -------------------------
 add_library(apes_build_flags INTERFACE)
 target_compile_options(apes_build_flags INTERFACE -Wall -Wextra -Wpedantic
-  $<$<CONFIG:Release>:-march=native>)
+  $<$<CONFIG:Release>:-march=native>
+  # GCC 12 reports -Wmaybe-uninitialized inside its own AVX-512 intrinsics headers when Eigen's
+  # float kernels are inlined (GCC bug 105593, fixed in GCC 13); it says nothing about our code.
+  $<$<AND:$<CXX_COMPILER_ID:GNU>,$<VERSION_LESS:$<CXX_COMPILER_VERSION>,13>>:-Wno-maybe-uninitialized>)
 if(APES_OPENMP)
   find_package(OpenMP REQUIRED)
   target_link_libraries(apes_build_flags INTERFACE OpenMP::OpenMP_CXX)

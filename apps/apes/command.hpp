@@ -1,0 +1,80 @@
+// How a subcommand joins the `apes` executable.
+//
+// A subcommand is one file, apps/apes/<name>.cpp, that defines a setup function and registers
+// it at namespace scope:
+//
+//   void setup_bc(CLI::App& app, apes::cli::Outcome& outcome);   // adds "bc" with its options
+//   const apes::cli::Registration register_bc{"bc", 20, &setup_bc};
+//
+// main.cpp creates the app, calls every registered setup in `order`, parses, and returns the
+// exit code the subcommand's callback left in `outcome`. Nothing else needs editing (the
+// CMake glob picks up the new file).
+//
+// Exit codes: 0 success; 1 a run-time failure; 2 a usage error (an unknown name, a bad value,
+// a parse error), with a message on stderr that says what is valid.
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <exception>
+#include <iostream>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "apes/core/error.hpp"
+
+namespace apes::cli {
+
+inline constexpr int kFailure = 1;
+inline constexpr int kUsageError = 2;
+
+/// A mistake in the command line (exit code 2).
+struct UsageError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+/// What a subcommand's callback reports back to main.
+struct Outcome {
+  int exit_code = 0;
+};
+
+using Setup = void (*)(CLI::App& app, Outcome& outcome);
+
+struct Command {
+  std::string_view name;
+  int order = 0;  // position in `apes --help`
+  Setup setup = nullptr;
+};
+
+/// The subcommands linked into this executable.
+inline std::vector<Command>& registry() {
+  static std::vector<Command> commands;
+  return commands;
+}
+
+struct Registration {
+  Registration(std::string_view name, int order, Setup setup) {
+    registry().push_back({name, order, setup});
+  }
+};
+
+/// Runs a subcommand's body, turning exceptions into messages and exit codes.
+template <class Body>
+void run(std::string_view command, Outcome& outcome, Body&& body) {
+  try {
+    outcome.exit_code = body();
+  } catch (const UsageError& e) {
+    std::cerr << "apes " << command << ": error: " << e.what() << "\n"
+              << "Run with --help for more information.\n";
+    outcome.exit_code = kUsageError;
+  } catch (const apes::Error& e) {
+    std::cerr << "apes " << command << ": error: " << e.what() << "\n";
+    outcome.exit_code = kFailure;
+  } catch (const std::exception& e) {
+    std::cerr << "apes " << command << ": unexpected error: " << e.what() << "\n";
+    outcome.exit_code = kFailure;
+  }
+}
+
+}  // namespace apes::cli

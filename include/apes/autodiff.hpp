@@ -1,0 +1,14 @@
+// Layer autodiff/: a reverse-mode tape of Eigen-matrix nodes (tape.hpp, var.hpp), its ops by
+// family (linear, elementwise, activations, softmax, reduce, shape), the allocation-free matrix
+// product behind matmul (gemm.hpp) and a finite-difference gradient checker (gradcheck.hpp).
+#pragma once
+#include "apes/autodiff/activations.hpp"
+#include "apes/autodiff/elementwise.hpp"
+#include "apes/autodiff/gemm.hpp"
+#include "apes/autodiff/gradcheck.hpp"
+#include "apes/autodiff/linear.hpp"
+#include "apes/autodiff/reduce.hpp"
+#include "apes/autodiff/shape.hpp"
+#include "apes/autodiff/softmax.hpp"
+#include "apes/autodiff/tape.hpp"
+#include "apes/autodiff/var.hpp"
