@@ -44,8 +44,10 @@ endif()
 add_library(apes_build_flags INTERFACE)
 target_compile_options(apes_build_flags INTERFACE -Wall -Wextra -Wpedantic
   $<$<CONFIG:Release>:-march=native>
-  # GCC 12 reports -Wmaybe-uninitialized inside its own AVX-512 intrinsics headers when Eigen's
-  # float kernels are inlined (GCC bug 105593, fixed in GCC 13); it says nothing about our code.
+  # GCC 12 reports (maybe-)uninitialized variables inside its own AVX-512 intrinsics headers
+  # (`__m512 __Y = __Y;` in avx512fintrin.h) whenever Eigen's kernels are inlined: GCC bug
+  # 105593, fixed in GCC 13. It says nothing about our code, and it is off for GCC < 13 only.
+  $<$<AND:$<CXX_COMPILER_ID:GNU>,$<VERSION_LESS:$<CXX_COMPILER_VERSION>,13>>:-Wno-uninitialized>
   $<$<AND:$<CXX_COMPILER_ID:GNU>,$<VERSION_LESS:$<CXX_COMPILER_VERSION>,13>>:-Wno-maybe-uninitialized>)
 if(APES_OPENMP)
   find_package(OpenMP REQUIRED)
