@@ -4,6 +4,9 @@
 set -euo pipefail
 packages=(build-essential cmake g++ pkg-config libeigen3-dev libbullet-dev catch2 libcli11-dev
           nlohmann-json3-dev libbenchmark-dev libopenblas-dev)
+# --plots adds what the drawing scripts in tools/ need (Debian's matplotlib; run them with
+# /usr/bin/python3, which is Debian's interpreter).
+[ "${1:-}" = "--plots" ] && packages+=(python3-matplotlib)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -5,3 +5,4 @@
 #include "apes/io/config.hpp"
 #include "apes/io/json_file.hpp"
 #include "apes/io/progress.hpp"
+#include "apes/io/stage1_config.hpp"

@@ -1,0 +1,624 @@
+// apes::Stage1: the paper's stage 1 (section 4.1, appendix A): one hierarchical policy pi learns
+// from a scripted expert by variational behavioural cloning with DAgger while every prior of the
+// ablation distils pi at the same time, gradients stopped from prior to policy, so that all
+// priors learn from the same policy and the same data.
+//
+// Collection (appendix A, algorithm "collect"): episodes of uniformly drawn source tasks; at each
+// step the agent acts with a sample of pi with probability dagger_rate and with the expert
+// otherwise; the expert's action is always stored as the target, and the history holds the
+// actions actually executed. Whole episodes go into an episode replay (data/).
+//
+// Policy loss per update (eq. 4 with r = 0; appendix A.2, eq. 6, importance weights ignored as
+// the paper does):
+//   beta_e * E[-log pi(a_expert | x)]                  exact mixture over z (the practical form of
+//                                                      KL(pi || pi_e): the expert has no density)
+//   + beta^z_u * E[KL(pi^H(.|x) || uniform)]           exact
+//   + beta^a_u * E_{pi^H}[KL(pi^L(.|s, z) || uniform)] reparameterised sample per latent
+// Prior losses (one per method, all against the same detached pi):
+//   KL level z (prior shares pi^L):  beta_0 * E[KL(pi^H || pi^H_0)]      exact categorical
+//   KL level a (own low level/flat): beta_0 * E[KL(pi || pi_0)]          sampled: one draw of
+//       u ~ pi^L(.|z) for every latent z, weighted by pi^H(z|x) (an exact expectation over z),
+//       with both mixtures' densities exact
+//   + alpha_m * H(m) for an attentive prior (eq. 3).
+// Expectations are over the valid (unpadded) steps of a batch of whole episodes.
+#pragma once
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <concepts>
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <numbers>
+#include <span>
+#include <string>
+#include <string_view>
+#include <tuple>
+#include <vector>
+
+#include "apes/algo/stage1_config.hpp"
+#include "apes/autodiff.hpp"
+#include "apes/core/error.hpp"
+#include "apes/core/rng.hpp"
+#include "apes/core/types.hpp"
+#include "apes/data.hpp"
+#include "apes/dist.hpp"
+#include "apes/env/concepts.hpp"
+#include "apes/env/history.hpp"
+#include "apes/env/rollout.hpp"
+#include "apes/igf.hpp"
+#include "apes/nn.hpp"
+#include "apes/policy.hpp"
+
+namespace apes {
+
+/// A stage-1 method: a run-time name and the prior it trains (methods/ defines the paper's).
+template <class M>
+concept Stage1Method = requires {
+  { M::name } -> std::convertible_to<std::string_view>;
+  typename M::prior;
+}
+&&PriorSpec<typename M::prior>;
+
+/// The losses of one update (policy terms and each prior's KL, in the methods' order).
+struct Stage1Losses {
+  double nll = 0;     // E[-log pi(a_expert | x)]
+  double kl_z_u = 0;  // E[KL(pi^H || uniform)]
+  double kl_a_u = 0;  // E_{pi^H}[KL(pi^L || uniform)] (sampled)
+  std::vector<double> prior_kl;
+  std::vector<double> mask_entropy_log10;
+};
+
+struct Stage1Progress {
+  std::int64_t update = 0;
+  std::int64_t total_updates = 0;
+  std::int64_t episodes = 0;  // collected so far
+  double seconds = 0;         // since training started
+  const Stage1Losses* losses = nullptr;
+};
+
+struct Stage1PriorResult {
+  std::string name;
+  KlLevel kl_level = KlLevel::z;
+  double kl = 0;                  // final distillation KL, nats
+  double mask_entropy_log10 = 0;  // H(m) in log10 units (Table 4)
+};
+
+struct Stage1Result {
+  std::vector<Stage1PriorResult> priors;
+  double policy_return_mean = 0;  // deterministic pi on the source tasks
+  double policy_success_rate = 0;
+  double expert_return_mean = 0;
+  double expert_success_rate = 0;
+  double random_return_mean = 0;  // uniform random actions, for comparison
+  double final_nll = 0;           // policy NLL over the KL evaluation episodes
+  std::int64_t updates = 0;
+  std::int64_t episodes = 0;
+  double train_seconds = 0;
+};
+
+/// One dimension of a learnt mask: what it holds, its weight exp(l - max l) (the factor applied)
+/// and its probability softmax(l).
+struct MaskValue {
+  InputDim dim;
+  double weight = 0;
+  double probability = 0;
+};
+
+template <class E, class PolicySpec, Stage1Method... Methods>
+requires TaskEnvironment<E> && ExpertEnvironment<E> && std::default_initializable<E>
+class Stage1 {
+ public:
+  using Policy = HierarchicalPolicy<PolicySpec, E, Real>;
+  using HighIgf = typename PolicySpec::high::igf;
+  using LowIgf = typename PolicySpec::low::igf;
+  static constexpr int K = PolicySpec::latents;
+  static constexpr Index d = static_cast<Index>(E::action_dim);
+  static constexpr std::size_t num_priors = sizeof...(Methods);
+  using Observation = typename E::Observation;
+  using Action = typename E::Action;
+  using Callback = std::function<void(const Stage1Progress&)>;
+
+  explicit Stage1(const Stage1Config& config)
+      : config_(checked(config)),
+        rng_(config.seed, 0),
+        collect_rng_(config.seed, 1),
+        policy_opt_(adam(config.lr)),
+        replay_(static_cast<std::size_t>(config.replay_capacity)),
+        batch_(max_horizon(), config.target_action_clip) {
+    Rng init(config.seed, 2);
+    policy_ = Policy(module(config.high_hidden), module(config.low_hidden, true), init, "pi");
+    std::apply([&](auto&... slot) { (init_slot(slot, init), ...); }, priors_);
+    batch_.template add_input<HighIgf>();
+    batch_.template add_input<LowIgf>();
+    std::apply([&](auto&... slot) { (register_inputs(slot), ...); }, priors_);
+    episode_.reserve(max_horizon());
+  }
+
+  const Stage1Config& config() const { return config_; }
+  Policy& policy() { return policy_; }
+  const Policy& policy() const { return policy_; }
+  const data::EpisodeReplay<E>& replay() const { return replay_; }
+  std::int64_t updates() const { return updates_; }
+
+  /// The prior network of method I (in the Methods... order).
+  template <std::size_t I>
+  auto& prior() {
+    return std::get<I>(priors_).net;
+  }
+  static std::array<std::string_view, num_priors> prior_names() { return {Methods::name...}; }
+  static std::array<KlLevel, num_priors> prior_levels() { return {Methods::prior::kl_level...}; }
+
+  // --- collection ---------------------------------------------------------------------------
+
+  /// Collects `n` DAgger episodes of uniformly drawn source tasks into the replay.
+  void collect(std::int64_t n) {
+    const auto tasks = E::source_tasks();
+    for (std::int64_t i = 0; i < n; ++i) {
+      const auto& task = tasks[static_cast<std::size_t>(collect_rng_.below(tasks.size()))];
+      run_episode(task, Mode::dagger, collect_rng_, &episode_);
+      replay_.add(episode_);
+      ++episodes_;
+    }
+  }
+
+  // --- one update ---------------------------------------------------------------------------
+
+  /// One gradient step of pi and of every prior on a batch of whole episodes.
+  const Stage1Losses& update() {
+    sample_.resize(static_cast<std::size_t>(config_.batch_episodes));
+    replay_.sample(sample_, rng_);
+    batch_.assemble(replay_, sample_);
+    policy_pass(true, rng_);
+    prior_pass(true, rng_);
+    ++updates_;
+    return losses_;
+  }
+
+  /// Collects and updates as the configuration says; `callback` sees progress every log_every
+  /// updates and after the last one.
+  void train(const Callback& callback = {}) {
+    const auto start = std::chrono::steady_clock::now();
+    const std::int64_t total = config_.total_updates();
+    collect(std::min<std::int64_t>(config_.warmup_episodes, config_.episodes));
+    while (episodes_ < config_.episodes) {
+      collect(std::min<std::int64_t>(config_.episodes_per_iteration, config_.episodes - episodes_));
+      for (std::int64_t u = 0; u < config_.updates_per_iteration; ++u) {
+        update();
+        if (callback && (updates_ % config_.log_every == 0 || updates_ == total)) {
+          Stage1Progress p;
+          p.update = updates_;
+          p.total_updates = total;
+          p.episodes = episodes_;
+          p.seconds = seconds_since(start);
+          p.losses = &losses_;
+          callback(p);
+        }
+      }
+    }
+    train_seconds_ += seconds_since(start);
+  }
+
+  // --- evaluation ---------------------------------------------------------------------------
+
+  /// Final KLs (over kl_eval_episodes replay episodes drawn with a fixed evaluation stream), mask
+  /// entropies, and the returns of the deterministic policy, the expert and random actions on every
+  /// source task.
+  Stage1Result evaluate() {
+    Stage1Result r;
+    const std::size_t n =
+        std::min<std::size_t>(static_cast<std::size_t>(config_.kl_eval_episodes), replay_.size());
+    check(n > 0, "Stage1::evaluate needs collected episodes");
+    std::vector<double> kl(num_priors, 0.0);
+    double nll = 0, steps = 0;
+    Rng eval_rng(config_.seed, 3);
+    const std::size_t chunk = static_cast<std::size_t>(config_.batch_episodes);
+    for (std::size_t first = 0; first < n; first += chunk) {
+      sample_.resize(std::min(n, first + chunk) - first);
+      replay_.sample(sample_, eval_rng);
+      batch_.assemble(replay_, sample_);
+      const double w = static_cast<double>(batch_.steps());
+      policy_pass(false, eval_rng);
+      prior_pass(false, eval_rng);
+      nll += w * losses_.nll;
+      for (std::size_t i = 0; i < num_priors; ++i) kl[i] += w * losses_.prior_kl[i];
+      steps += w;
+    }
+    r.final_nll = nll / steps;
+    const auto names = prior_names();
+    const auto levels = prior_levels();
+    for (std::size_t i = 0; i < num_priors; ++i)
+      r.priors.push_back(
+          {std::string(names[i]), levels[i], kl[i] / steps, losses_.mask_entropy_log10[i]});
+
+    ReturnStats pol, expert, rnd;
+    Rng roll(config_.seed, 4);
+    for (const auto& task : E::source_tasks()) {
+      for (std::int64_t e = 0; e < config_.eval_episodes_per_task; ++e) {
+        pol.add(run_episode(task, Mode::deterministic, roll, nullptr));
+        expert.add(run_episode(task, Mode::expert, roll, nullptr));
+        rnd.add(run_episode(task, Mode::random, roll, nullptr));
+      }
+    }
+    r.policy_return_mean = pol.mean();
+    r.policy_success_rate = pol.success_rate();
+    r.expert_return_mean = expert.mean();
+    r.expert_success_rate = expert.success_rate();
+    r.random_return_mean = rnd.mean();
+    r.updates = updates_;
+    r.episodes = episodes_;
+    r.train_seconds = train_seconds_;
+    return r;
+  }
+
+  /// The learnt mask of method `name` with its base IGF's layout (empty if it has none).
+  std::vector<MaskValue> attention(std::string_view name) const {
+    std::vector<MaskValue> out;
+    std::apply([&](const auto&... slot) { (mask_values(slot, name, out), ...); }, priors_);
+    return out;
+  }
+
+  // --- checkpoints --------------------------------------------------------------------------
+
+  /// Writes pi^H, pi^L and every prior (nn's checked format) into `dir`: pi_h.params,
+  /// pi_l.params and <method name>.params.
+  void save_checkpoint(const std::filesystem::path& dir) const {
+    std::filesystem::create_directories(dir);
+    auto& self = const_cast<Stage1&>(*this);  // parameter lists are built from mutable modules
+    nn::save_parameters(dir / "pi_h.params", self.policy_.high().all_parameters(),
+                        meta("pi_h", "igf", igf::name<HighIgf>()));
+    nn::save_parameters(dir / "pi_l.params", self.policy_.low().all_parameters(),
+                        meta("pi_l", "igf", igf::name<LowIgf>()));
+    std::apply([&](auto&... slot) { (save_slot(slot, dir), ...); }, self.priors_);
+  }
+  /// Loads a checkpoint written by save_checkpoint (same configuration) into this run.
+  void load_checkpoint(const std::filesystem::path& dir) {
+    nn::load_parameters(dir / "pi_h.params", policy_.high().all_parameters());
+    nn::load_parameters(dir / "pi_l.params", policy_.low().all_parameters());
+    std::apply([&](auto&... slot) { (load_slot(slot, dir), ...); }, priors_);
+  }
+
+ private:
+  template <class M>
+  struct Slot {
+    using Method = M;
+    using Net = PriorNet<typename M::prior, E, K, Real>;
+    Net net;
+    nn::Adam<Real> opt;
+    nn::Adam<Real> mask_opt;
+  };
+
+  enum class Mode { dagger, deterministic, expert, random };
+
+  static const Stage1Config& checked(const Stage1Config& c) {
+    if (auto problem = c.validate()) throw Error(*problem, "Stage1Config");
+    check(c.batch_episodes > 0 && c.episodes > 0 && c.episodes_per_iteration > 0 &&
+              c.updates_per_iteration > 0 && c.replay_capacity > 0 && c.log_every > 0 &&
+              c.kl_eval_episodes > 0 && c.eval_episodes_per_task > 0,
+          "Stage1Config: counts must be positive");
+    return c;
+  }
+  static std::size_t max_horizon() {
+    std::size_t h = 0;
+    for (const auto& task : E::source_tasks()) {
+      E env;
+      env.set_task(task);
+      h = std::max<std::size_t>(h, static_cast<std::size_t>(env.horizon()));
+    }
+    return h;
+  }
+  static double seconds_since(std::chrono::steady_clock::time_point t) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+  }
+  static nn::Adam<Real> adam(double lr) {
+    nn::AdamConfig a;
+    a.lr = lr;
+    return nn::Adam<Real>(a);
+  }
+  ModuleConfig module(const std::vector<std::int64_t>& hidden, bool policy_low = false,
+                      bool prior_low = false) const {
+    ModuleConfig m;
+    m.hidden.assign(hidden.begin(), hidden.end());
+    if (policy_low) m.tanh = Tanh{config_.low_log_std_min, config_.low_log_std_max};
+    if (prior_low) m.tanh = Tanh{config_.prior_log_std_min, config_.prior_log_std_max};
+    return m;
+  }
+  static nlohmann::json meta(std::string_view module, std::string_view key,
+                             std::string_view value) {
+    return {{"module", std::string(module)}, {std::string(key), std::string(value)}, {"stage", 1}};
+  }
+
+  template <class Sl>
+  void init_slot(Sl& slot, Rng& init) {
+    slot.net =
+        typename Sl::Net(module(config_.prior_hidden), module(config_.prior_hidden, false, true),
+                         init, std::string(Sl::Method::name));
+    slot.opt = adam(config_.lr);
+    slot.mask_opt = adam(config_.mask_lr);
+  }
+  template <class Sl>
+  void register_inputs(Sl&) {
+    using P = typename Sl::Method::prior;
+    if constexpr (requires { typename P::flat; }) {
+      batch_.template add_input<typename P::flat::igf>();
+    } else {
+      if constexpr (igf::HasInput<typename P::high::igf>)
+        batch_.template add_input<typename P::high::igf>();
+      if constexpr (requires { typename P::low; })
+        batch_.template add_input<typename P::low::igf>();
+    }
+  }
+
+  // --- episodes -----------------------------------------------------------------------------
+
+  /// Runs one episode of `task`; records it into `record` when given. Returns its outcome.
+  RolloutResult run_episode(const typename E::Task& task, Mode mode, Rng& rng,
+                            data::Episode<E>* record) {
+    E env;
+    env.set_task(task);
+    data::Episode<E>& ep = record ? *record : scratch_;
+    ep.clear();
+    ep.observations.push_back(env.reset(rng));
+    ep.task = task_features(env);
+    ep.task_id = task.id;
+    RolloutResult r;
+    const std::size_t horizon = static_cast<std::size_t>(env.horizon());
+    while (r.length < horizon) {
+      Action a{};
+      Action target{};
+      if (mode == Mode::expert || mode == Mode::dagger) target = env.expert_action(rng);
+      const bool use_pi = mode == Mode::deterministic ||
+                          (mode == Mode::dagger && rng.uniform() < config_.dagger_rate);
+      if (use_pi) {
+        a = policy_action(ep, mode == Mode::deterministic, rng);
+      } else if (mode == Mode::random) {
+        a = uniform_policy<E>()(ep.observations.back(), rng);
+      } else {
+        a = target;
+      }
+      ep.actions.push_back(a);
+      ep.targets.push_back(target);
+      const auto s = env.step(a);
+      ep.observations.push_back(s.observation);
+      r.ret += static_cast<double>(s.reward);
+      ++r.length;
+      if (s.done()) {
+        r.terminated = s.terminated;
+        r.truncated = s.truncated;
+        break;
+      }
+    }
+    r.success = success_of(env);
+    ep.ret = r.ret;
+    ep.success = r.success;
+    return r;
+  }
+
+  /// pi's action at the last step of `ep` (batch 1, tape-free).
+  Action policy_action(const data::Episode<E>& ep, bool deterministic, Rng& rng) {
+    const std::size_t t = ep.actions.size();
+    xh1_.resize(1, static_cast<Index>(igf::input_size_v<HighIgf, E>));
+    xl1_.resize(1, static_cast<Index>(igf::input_size_v<LowIgf, E>));
+    igf::Input<HighIgf, E>::write(
+        t, ep.observations, ep.actions, ep.task,
+        std::span<Real>(xh1_.data(), static_cast<std::size_t>(xh1_.size())));
+    igf::Input<LowIgf, E>::write(
+        t, ep.observations, ep.actions, ep.task,
+        std::span<Real>(xl1_.data(), static_cast<std::size_t>(xl1_.size())));
+    std::array<Real, E::action_dim> u{};
+    policy_.act(xh1_, xl1_, deterministic, rng, act_ws_, std::span<Real>(u));
+    return ActionMap<E>::to_env(std::span<const Real>(u));
+  }
+
+  // --- the policy's loss --------------------------------------------------------------------
+
+  void fill_normal(MatrixR& m, Index rows, Index cols, Rng& rng) {
+    m.resize(rows, cols);
+    for (Index i = 0; i < m.size(); ++i) m.data()[i] = static_cast<Real>(rng.normal());
+  }
+
+  void policy_pass(bool train, Rng& rng) {
+    const MatrixR& valid = batch_.valid();
+    const Index n = batch_.rows();
+    const Tanh& dist = policy_.distribution();
+    auto params = policy_.parameters();
+    if (train) nn::zero_grad(params);
+    tape_.clear();
+    auto& t = tape_;
+    const auto logits = policy_.high().forward(t, batch_.template input<HighIgf>());
+    const auto heads = policy_.low().forward(t, batch_.template input<LowIgf>());
+    const auto u = policy_detail::view(t, batch_.targets());
+    const auto logp = mixture_log_prob(dist, logits, heads, u);
+    const auto nll = -ad::masked_mean(logp, valid);
+    // KL(pi^H || uniform) = sum_z q log q + log K, exact.
+    const auto logq = ad::log_softmax_rows(logits);
+    const auto q = ad::exp(logq);
+    const auto kl_z = ad::masked_mean(ad::row_sum(q * logq), valid) + std::log(Real(K));
+    // KL(pi^L(.|z) || uniform on [-1, 1]^d) = E[log pi^L(a|z)] + d log 2, one reparameterised
+    // draw per latent, weighted by pi^H(z|x).
+    fill_normal(eps_, n, K * d, rng);
+    eps_const_ =
+        (eps_.array().square() * Real(-0.5) - Real(0.5 * std::log(2 * std::numbers::pi))).matrix();
+    const auto ls = dist.clip_log_std(heads.log_std);
+    const auto uz = heads.mean + ad::exp(ls) * policy_detail::view(t, eps_);
+    const auto log_dtanh =
+        (uz + ad::softplus(uz * Real(-2))) * Real(-2) + Real(2 * std::numbers::ln2);
+    const auto lp = policy_detail::view(t, eps_const_) - ls - log_dtanh;  // n x K d
+    ad::Var<Real> lpz = lp;
+    if constexpr (d > 1) {
+      std::vector<ad::Var<Real>> cols;
+      for (Index z = 0; z < K; ++z) cols.push_back(ad::row_sum(ad::slice_cols(lp, z * d, d)));
+      lpz = ad::concat_cols(cols);
+    }
+    const auto kl_a = ad::masked_mean(ad::row_sum(q * lpz), valid) + Real(d * std::numbers::ln2);
+    const auto loss =
+        nll * Real(config_.beta_e) + kl_z * Real(config_.beta_z_u) + kl_a * Real(config_.beta_a_u);
+    losses_.nll = nll.value()(0, 0);
+    losses_.kl_z_u = kl_z.value()(0, 0);
+    losses_.kl_a_u = kl_a.value()(0, 0);
+    // pi's values for the priors (gradients stop here).
+    pi_logits_ = logits.value();
+    pi_mean_ = heads.mean.value();
+    pi_log_std_ = heads.log_std.value();
+    if (train) {
+      t.backward(loss);
+      if (config_.grad_clip > 0) nn::clip_grad_norm(params, config_.grad_clip);
+      policy_opt_.step(params);
+    }
+  }
+
+  // --- the priors' losses -------------------------------------------------------------------
+
+  static constexpr bool any_action_level = ((Methods::prior::kl_level == KlLevel::a) || ...);
+
+  /// Draws one u ~ pi^L(.|z) per latent and row and pi's exact log-density there.
+  void sample_policy_actions(Rng& rng) {
+    const Index n = pi_logits_.rows();
+    const Tanh& dist = policy_.distribution();
+    pi_weights_ = ad::eval::softmax_rows(pi_logits_);
+    pi_logp_weighted_.setZero(n, 1);
+    uz_.resize(static_cast<std::size_t>(K));
+    for (Index z = 0; z < K; ++z) {
+      MatrixR& u = uz_[static_cast<std::size_t>(z)];
+      fill_normal(u, n, d, rng);
+      for (Index i = 0; i < n; ++i)
+        for (Index j = 0; j < d; ++j)
+          u(i, j) = pi_mean_(i, z * d + j) +
+                    std::exp(dist.clip_log_std(pi_log_std_(i, z * d + j))) * u(i, j);
+      const MatrixR logp = mixture_log_prob<Real>(dist, pi_logits_, pi_mean_, pi_log_std_, u);
+      pi_logp_weighted_.array() += pi_weights_.col(z).array() * logp.array();
+    }
+  }
+
+  void prior_pass(bool train, Rng& rng) {
+    if constexpr (any_action_level) sample_policy_actions(rng);
+    prior_tape_.clear();
+    losses_.prior_kl.assign(num_priors, 0.0);
+    losses_.mask_entropy_log10.assign(num_priors, 0.0);
+    ad::Var<Real> total;
+    std::size_t i = 0;
+    std::apply([&](auto&... slot) { (prior_loss(slot, train, i++, total), ...); }, priors_);
+    if (!train) return;
+    prior_tape_.backward(total);
+    std::apply([&](auto&... slot) { (prior_step(slot), ...); }, priors_);
+  }
+
+  template <class Sl>
+  void prior_loss(Sl& slot, bool train, std::size_t index, ad::Var<Real>& total) {
+    using P = typename Sl::Method::prior;
+    auto& t = prior_tape_;
+    const MatrixR& valid = batch_.valid();
+    if (train) {
+      nn::zero_grad(slot.net.parameters());
+      nn::zero_grad(slot.net.mask_parameters());
+    }
+    ad::Var<Real> kl;
+    if constexpr (P::kl_level == KlLevel::z) {
+      const MatrixR& x = input_of<typename P::high::igf>();
+      const auto l0 = slot.net.high().forward(t, x);
+      kl = ad::masked_mean(Categorical<K>::kl(policy_detail::view(t, pi_logits_), l0), valid);
+    } else {
+      std::vector<ad::Var<Real>> cols;
+      if constexpr (requires { typename P::flat; }) {
+        const auto h = slot.net.net().forward(t, batch_.template input<typename P::flat::igf>());
+        for (const MatrixR& u : uz_)
+          cols.push_back(
+              slot.net.net().distribution().log_prob(h.mean, h.log_std, policy_detail::view(t, u)));
+      } else {
+        auto& mix = slot.net.mixture();
+        const auto l0 = mix.high().forward(t, input_of<typename P::high::igf>());
+        const auto h0 = mix.low().forward(t, batch_.template input<typename P::low::igf>());
+        for (const MatrixR& u : uz_)
+          cols.push_back(mixture_log_prob(mix.distribution(), l0, h0, policy_detail::view(t, u)));
+      }
+      const auto cross = ad::row_sum(policy_detail::view(t, pi_weights_) * ad::concat_cols(cols));
+      kl = ad::masked_mean(policy_detail::view(t, pi_logp_weighted_) - cross, valid);
+    }
+    losses_.prior_kl[index] = kl.value()(0, 0);
+    losses_.mask_entropy_log10[index] = slot.net.mask_entropy_log10();
+    ad::Var<Real> loss = kl * Real(config_.beta_0);
+    if constexpr (Sl::Net::attentive)
+      loss = loss + mask_of(slot.net).entropy(t) * Real(config_.alpha_m);
+    total = total.valid() ? total + loss : loss;
+  }
+
+  /// The input matrix of IGF G (an input-free IGF gets an n x 0 matrix).
+  template <class G>
+  const MatrixR& input_of() {
+    if constexpr (igf::HasInput<G>) {
+      return batch_.template input<G>();
+    } else {
+      empty_.resize(batch_.rows(), 0);
+      return empty_;
+    }
+  }
+
+  template <class Net>
+  static auto& mask_of(Net& net) {
+    if constexpr (requires { net.net(); }) {
+      return net.net().mask();
+    } else {
+      return net.high().mask();
+    }
+  }
+
+  template <class Sl>
+  void prior_step(Sl& slot) {
+    auto params = slot.net.parameters();
+    if (config_.grad_clip > 0) nn::clip_grad_norm(params, config_.grad_clip);
+    slot.opt.step(params);
+    auto mask = slot.net.mask_parameters();
+    if (!mask.empty() && updates_ >= config_.mask_delay) slot.mask_opt.step(mask);
+  }
+
+  template <class Sl>
+  void mask_values(const Sl& slot, std::string_view name, std::vector<MaskValue>& out) const {
+    if constexpr (Sl::Net::attentive) {
+      if (Sl::Method::name != name) return;
+      auto& net = const_cast<typename Sl::Net&>(slot.net);
+      const auto& mask = mask_of(net);
+      const auto layout = igf::Input<typename Sl::Method::prior::igf, E>::layout();
+      const MatrixR w = mask.weights(), p = mask.probabilities();
+      for (std::size_t j = 0; j < layout.size(); ++j)
+        out.push_back({layout[j], static_cast<double>(w(0, static_cast<Index>(j))),
+                       static_cast<double>(p(0, static_cast<Index>(j)))});
+    }
+  }
+
+  template <class Sl>
+  void save_slot(Sl& slot, const std::filesystem::path& dir) const {
+    nn::save_parameters(dir / (std::string(Sl::Method::name) + ".params"),
+                        slot.net.all_parameters(),
+                        meta(Sl::Method::name, "kl_level", to_string(Sl::Method::prior::kl_level)));
+  }
+  template <class Sl>
+  void load_slot(Sl& slot, const std::filesystem::path& dir) {
+    nn::load_parameters(dir / (std::string(Sl::Method::name) + ".params"),
+                        slot.net.all_parameters());
+  }
+
+  Stage1Config config_;
+  Rng rng_;
+  Rng collect_rng_;
+  Policy policy_;
+  nn::Adam<Real> policy_opt_;
+  std::tuple<Slot<Methods>...> priors_;
+  data::EpisodeReplay<E> replay_;
+  data::Batch<E> batch_;
+  data::Episode<E> episode_, scratch_;
+  std::vector<std::size_t> sample_;
+  ad::Tape<Real> tape_, prior_tape_;
+  typename Policy::Workspace act_ws_;
+  MatrixR xh1_, xl1_, eps_, eps_const_, empty_;
+  MatrixR pi_logits_, pi_mean_, pi_log_std_, pi_weights_, pi_logp_weighted_;
+  std::vector<MatrixR> uz_;
+  Stage1Losses losses_;
+  std::int64_t updates_ = 0;
+  std::int64_t episodes_ = 0;
+  double train_seconds_ = 0;
+};
+
+}  // namespace apes

@@ -1,0 +1,78 @@
+// The strict JSON binding of apes::Stage1Config (algo/stage1_config.hpp) through io/config.hpp:
+// every member is a key (the member's name); an unknown key, a wrong type or a value out of range
+// is an apes::Error naming the key and the file.
+//
+//   apes::io::Stage1ConfigFile cfg{apes::stage1_preset("quick")};
+//   apes::io::load_config("my.json", cfg);        // overlay: only the file's keys change
+//   apes::io::save_config(out / "config.json", cfg);
+//
+// (The description lives here, not in algo/, because io/ is the last layer.)
+#pragma once
+
+#include <tuple>
+
+#include "apes/algo/stage1_config.hpp"
+#include "apes/io/config.hpp"
+
+namespace apes::io {
+
+struct Stage1ConfigFile : Stage1Config {
+  Stage1ConfigFile() = default;
+  explicit Stage1ConfigFile(const Stage1Config& c) : Stage1Config(c) {}
+
+  static auto fields() {
+    using C = Stage1ConfigFile;
+    return std::tuple{
+        field("preset", &C::preset, "preset the values started from",
+              one_of{"paper", "quick", "smoke", "custom"}),
+        field("seed", &C::seed, "seed of every random number of the run"),
+        field("episodes", &C::episodes, "episodes collected in total (paper 4000)", positive{}),
+        field("warmup_episodes", &C::warmup_episodes, "episodes collected before the first update",
+              positive{}),
+        field("episodes_per_iteration", &C::episodes_per_iteration,
+              "episodes collected between updates", positive{}),
+        field("updates_per_iteration", &C::updates_per_iteration,
+              "gradient steps after each collection", positive{}),
+        field("batch_episodes", &C::batch_episodes, "whole episodes per update (paper 128)",
+              positive{}),
+        field("replay_capacity", &C::replay_capacity, "episodes the replay keeps", positive{}),
+        field("dagger_rate", &C::dagger_rate, "probability of acting with pi (paper 0.1)",
+              in_range(0.0, 1.0)),
+        field("latents", &C::latents, "K, the categorical latent size (compile-time: 10)",
+              one_of{10}),
+        field("high_depth", &C::high_depth, "pi^H history depth (compile-time: 24)", one_of{24}),
+        field("high_hidden", &C::high_hidden, "pi^H hidden layer widths", non_empty{}, positive{}),
+        field("low_hidden", &C::low_hidden, "pi^L hidden layer widths", non_empty{}, positive{}),
+        field("prior_hidden", &C::prior_hidden, "hidden widths of every prior module", non_empty{},
+              positive{}),
+        field("low_log_std_min", &C::low_log_std_min, "pi^L log-std lower bound"),
+        field("low_log_std_max", &C::low_log_std_max, "pi^L log-std cap (deviation: -3)"),
+        field("prior_log_std_min", &C::prior_log_std_min, "own/flat prior log-std lower bound"),
+        field("prior_log_std_max", &C::prior_log_std_max, "own/flat prior log-std upper bound"),
+        field("target_action_clip", &C::target_action_clip,
+              "|a| clip of expert targets before atanh", in_range(0.5, 0.999999)),
+        field("lr", &C::lr, "Adam learning rate of pi and the priors (paper 3e-4)",
+              in_range(0.0, 1.0)),
+        field("mask_lr", &C::mask_lr, "Adam learning rate of the attention mask",
+              in_range(0.0, 1.0)),
+        field("mask_delay", &C::mask_delay, "updates before the attention mask starts learning",
+              non_negative{}),
+        field("beta_z_u", &C::beta_z_u, "weight of KL(pi^H || uniform) (paper 1e-3)",
+              non_negative{}),
+        field("beta_a_u", &C::beta_a_u, "weight of E KL(pi^L || uniform) (paper 1e-2)",
+              non_negative{}),
+        field("beta_e", &C::beta_e, "weight of the expert NLL (paper 1)", positive{}),
+        field("beta_0", &C::beta_0, "weight of the prior distillation KL (paper 1)", positive{}),
+        field("alpha_m", &C::alpha_m, "weight of the mask entropy H(m) (paper 0.1)",
+              non_negative{}),
+        field("grad_clip", &C::grad_clip, "global gradient-norm clip per module, 0 = off",
+              non_negative{}),
+        field("eval_episodes_per_task", &C::eval_episodes_per_task,
+              "evaluation episodes per source task", positive{}),
+        field("kl_eval_episodes", &C::kl_eval_episodes, "episodes the final KLs average over",
+              positive{}),
+        field("log_every", &C::log_every, "updates between progress reports", positive{})};
+  }
+};
+
+}  // namespace apes::io

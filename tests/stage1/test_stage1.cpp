@@ -1,0 +1,41 @@
+#include <catch2/catch.hpp>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <iostream>
+
+#include "apes/algo.hpp"
+#include "apes/env/corridor_maze.hpp"
+#include "apes/methods.hpp"
+
+namespace {
+using E = apes::CorridorMaze<>;
+using Trainer = apes::methods::trainer_for<apes::Stage1, E, apes::methods::Policy,
+                                           apes::methods::Stage1Priors>::type;
+}  // namespace
+
+TEST_CASE("stage 1 on the smoke preset lowers the losses and clones better than random") {
+  apes::Stage1Config c = apes::stage1_preset("smoke");
+  c.seed = 5;
+  Trainer trainer(c);
+  trainer.collect(c.warmup_episodes);
+  const apes::Stage1Losses first = trainer.update();
+  const auto t0 = std::chrono::steady_clock::now();
+  std::vector<double> nll;
+  trainer.train([&](const apes::Stage1Progress& p) { nll.push_back(p.losses->nll); });
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const apes::Stage1Result r = trainer.evaluate();
+  std::cout << "smoke: " << r.updates << " updates in " << secs << " s, nll " << first.nll << " -> "
+            << r.final_nll << ", return " << r.policy_return_mean << " (expert "
+            << r.expert_return_mean << ", random " << r.random_return_mean << ")\n";
+  for (const auto& p : r.priors)
+    std::cout << "  " << p.name << " kl " << p.kl << " H " << p.mask_entropy_log10 << "\n";
+  CHECK(r.final_nll < first.nll);
+  CHECK(r.policy_return_mean > r.random_return_mean);
+  CHECK(r.expert_return_mean == Approx(4.0));  // two corridors: two half and two full cycles
+  REQUIRE(r.priors.size() == 7);
+  for (std::size_t i = 0; i < r.priors.size(); ++i) {
+    CHECK(std::isfinite(r.priors[i].kl));
+    CHECK(r.priors[i].kl < first.prior_kl[i]);
+  }
+}
