@@ -14,6 +14,24 @@
 #include "apes/core/version.hpp"
 #include "command.hpp"
 
+#ifdef _OPENMP
+#include <omp.h>
+#endif
+
+namespace {
+// Threads for the matrix products. The default is one: the quick and smoke presets' products
+// are small, and on a shared 2-core machine a second OpenMP thread that spins while the other
+// core is busy made stage 1 thirty times slower (1.2 against 38 updates/s). Use --threads 2 for
+// the paper preset's 512-wide networks on an otherwise idle machine.
+void set_threads(int n) {
+#ifdef _OPENMP
+  omp_set_num_threads(n);
+#else
+  (void)n;
+#endif
+}
+}  // namespace
+
 int main(int argc, char** argv) {
   CLI::App app{
       "apes: priors, hierarchy and information asymmetry for skill transfer in reinforcement "
@@ -21,6 +39,10 @@ int main(int argc, char** argv) {
       "apes"};
   app.set_version_flag("--version", APES_VERSION_STRING, "Print the version and exit");
   app.require_subcommand(1);
+  set_threads(1);
+  app.add_option_function<int>("--threads", set_threads,
+                               "Threads for the matrix products (default 1; see the README)")
+      ->check(CLI::Range(1, 256));
   app.footer(
       "Run `apes <subcommand> --help` for a subcommand's options.\n"
       "Exit codes: 0 success, 1 run-time failure, 2 usage error (unknown name, bad value).");
