@@ -1,6 +1,6 @@
 // A downstream program linking apes::stack: Bullet must be found and linked through it.
-#include <apes/apes.hpp>
 #include <btBulletDynamicsCommon.h>
+#include <apes/apes.hpp>
 #include <cstdio>
 
 int main() {
@@ -12,7 +12,8 @@ int main() {
   world.setGravity(btVector3(0, 0, -9.81));
   btSphereShape shape(0.1);
   btDefaultMotionState motion(btTransform(btQuaternion::getIdentity(), btVector3(0, 0, 1)));
-  btRigidBody ball(btRigidBody::btRigidBodyConstructionInfo(1.0, &motion, &shape, btVector3(0.004, 0.004, 0.004)));
+  btRigidBody ball(btRigidBody::btRigidBodyConstructionInfo(1.0, &motion, &shape,
+                                                            btVector3(0.004, 0.004, 0.004)));
   world.addRigidBody(&ball);
   for (int i = 0; i < 60; ++i) world.stepSimulation(1.0 / 60, 1, 1.0 / 60);
   const double z = ball.getCenterOfMassPosition().z();

@@ -23,7 +23,8 @@ class Error : public std::runtime_error {
 
   static std::string location(const std::source_location& loc) {
     std::string file = loc.file_name();
-    if (auto pos = file.rfind("include/apes/"); pos != std::string::npos) file = file.substr(pos + 8);
+    if (auto pos = file.rfind("include/apes/"); pos != std::string::npos)
+      file = file.substr(pos + 8);
     return file + ":" + std::to_string(loc.line());
   }
 
