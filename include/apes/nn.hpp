@@ -3,7 +3,6 @@
 #pragma once
 #include "apes/nn/activation.hpp"
 #include "apes/nn/adam.hpp"
-#include "apes/nn/atomic_file.hpp"
 #include "apes/nn/clip.hpp"
 #include "apes/nn/init.hpp"
 #include "apes/nn/linear.hpp"

@@ -55,10 +55,11 @@
 #endif
 
 #include "apes/core/error.hpp"
+#include "apes/core/file.hpp"
+#include "apes/core/hash.hpp"
 #include "apes/core/version.hpp"
 #include "apes/io/config.hpp"
 #include "apes/io/json_file.hpp"
-#include "apes/nn/atomic_file.hpp"
 #include "apes/nn/parameter.hpp"
 #include "apes/nn/serialize.hpp"
 
@@ -176,7 +177,7 @@ class RunDirectory {
       const fs::path probe = d / ".apes-write-probe";
       const std::uint8_t byte = 0;
       try {
-        nn::write_file_atomically(probe, std::span(&byte, 1));
+        apes::write_file_atomically(probe, std::span(&byte, 1));
       } catch (const Error& e) {
         throw Error(detail::cat("the run directory is not writable: ", e.problem()), d.string());
       }
@@ -328,8 +329,8 @@ class CheckpointWriter {
       throw Error(detail::cat("the checkpoint already holds an entry \"", name, "\""),
                   dir_.string());
     Entry e{detail::cat(name, ".g", std::to_string(generation_), ".", ext), kind, bytes.size(),
-            nn::detail::fnv1a64(bytes)};
-    nn::write_file_atomically(dir_ / e.file, bytes);
+            apes::fnv1a64(bytes)};
+    apes::write_file_atomically(dir_ / e.file, bytes);
     entries_.emplace(std::string(name), std::move(e));
   }
 
@@ -507,13 +508,13 @@ class Checkpoint {
 
   static std::vector<std::uint8_t> verified_bytes(const Entry& e,
                                                   const std::filesystem::path& path) {
-    auto bytes = nn::read_file_bytes(path);
+    auto bytes = apes::read_file_bytes(path);
     if (bytes.size() != e.bytes)
       throw Error(detail::cat("the file holds ", std::to_string(bytes.size()),
                               " bytes, the checkpoint manifest says ", std::to_string(e.bytes),
                               " (truncated or replaced)"),
                   path.string());
-    if (nn::detail::fnv1a64(bytes) != e.sum)
+    if (apes::fnv1a64(bytes) != e.sum)
       throw Error(
           "the file's checksum does not match the checkpoint manifest (corrupt or replaced)",
           path.string());

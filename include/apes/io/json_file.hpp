@@ -1,6 +1,6 @@
 // JSON files: strict reading with errors that name the file, the line and the column, and atomic
 // writing (a temporary file in the same folder, flushed, synced, renamed over the target; see
-// apes/nn/atomic_file.hpp, which this reuses). A failed write leaves any existing file intact.
+// apes/core/file.hpp, which this reuses). A failed write leaves any existing file intact.
 //
 // Reading is stricter than nlohmann::json::parse in one way: an object that holds the same key
 // twice is an error (nlohmann silently keeps the last one, which would let a typo-free but
@@ -20,7 +20,8 @@
 #include <vector>
 
 #include "apes/core/error.hpp"
-#include "apes/nn/atomic_file.hpp"
+#include "apes/core/file.hpp"
+#include "apes/core/hash.hpp"
 
 namespace apes::io {
 
@@ -166,7 +167,7 @@ inline nlohmann::json read_json(const std::filesystem::path& path) {
   if (!std::filesystem::exists(status)) throw Error("no such file", path.string());
   if (std::filesystem::is_directory(status))
     throw Error("is a folder, expected a JSON file", path.string());
-  const auto bytes = nn::read_file_bytes(path);
+  const auto bytes = apes::read_file_bytes(path);
   return parse_json(std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()),
                     path.string());
 }
@@ -189,7 +190,7 @@ inline std::string json_text(const nlohmann::json& json, int indent, std::string
 inline void write_json(const std::filesystem::path& path, const nlohmann::json& json,
                        int indent = 2) {
   const std::string text = json_text(json, indent, path.string());
-  nn::write_file_atomically(
+  apes::write_file_atomically(
       path, std::span(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()));
 }
 

@@ -28,8 +28,9 @@
 #include <vector>
 
 #include "apes/core/error.hpp"
+#include "apes/core/file.hpp"
+#include "apes/core/hash.hpp"
 #include "apes/core/types.hpp"
-#include "apes/nn/atomic_file.hpp"
 #include "apes/nn/parameter.hpp"
 
 namespace apes::nn {
@@ -38,15 +39,6 @@ inline constexpr std::string_view kParameterFormat = "apes.parameters";
 inline constexpr std::int64_t kParameterFormatVersion = 1;
 
 namespace detail {
-
-inline std::uint64_t fnv1a64(std::span<const std::uint8_t> bytes) {
-  std::uint64_t h = 0xcbf29ce484222325ULL;
-  for (std::uint8_t b : bytes) {
-    h ^= b;
-    h *= 0x100000001b3ULL;
-  }
-  return h;
-}
 
 template <class S>
 constexpr std::string_view dtype_name() {
@@ -126,7 +118,7 @@ nlohmann::json parameters_to_json(const R& params,
   nlohmann::json list = nlohmann::json::array();
   for (const auto* p : params) {
     auto bytes = detail::to_bytes(p->value);
-    const std::uint64_t sum = detail::fnv1a64(bytes);
+    const std::uint64_t sum = apes::fnv1a64(bytes);
     list.push_back({{"name", p->name},
                     {"rows", static_cast<std::int64_t>(p->rows())},
                     {"cols", static_cast<std::int64_t>(p->cols())},
@@ -215,7 +207,7 @@ requires MutableParameterRange<R> nlohmann::json parameters_from_json(const nloh
                   where);
     const auto& sum = detail::field(e, "fnv1a64", context, where);
     if (!sum.is_number_unsigned() ||
-        sum.get<std::uint64_t>() != detail::fnv1a64({bytes.data(), bytes.size()}))
+        sum.get<std::uint64_t>() != apes::fnv1a64({bytes.data(), bytes.size()}))
       throw Error(context + ": data checksum mismatch (the file is corrupt)", where);
     Matrix<S> m(p->rows(), p->cols());
     if (width == 4)

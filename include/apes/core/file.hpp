@@ -1,3 +1,5 @@
+// Files: atomic writes and whole-file reads, with errors that name the file.
+//
 // Atomic file writes: the bytes go to a temporary file in the destination's folder, which is
 // flushed, synced and then renamed over the destination. A reader sees either the old file or the
 // complete new one, never a partial write (rename is atomic within one file system on POSIX).
@@ -22,7 +24,7 @@
 
 #include "apes/core/error.hpp"
 
-namespace apes::nn {
+namespace apes {
 
 inline void write_file_atomically(const std::filesystem::path& path,
                                   std::span<const std::uint8_t> bytes) {
@@ -86,4 +88,4 @@ inline std::vector<std::uint8_t> read_file_bytes(const std::filesystem::path& pa
   return bytes;
 }
 
-}  // namespace apes::nn
+}  // namespace apes
