@@ -25,19 +25,10 @@
 #include "apes/io/stage1_config.hpp"
 #include "apes/methods.hpp"
 #include "command.hpp"
+#include "stages.hpp"
 
 namespace apes::cli {
 namespace {
-
-struct BcOptions {
-  std::string env = "corridor";
-  std::string preset = "quick";
-  std::uint64_t seed = 0;
-  bool seed_given = false;
-  std::string out;
-  std::string config;
-  std::vector<std::string> overrides;
-};
 
 using CorridorTrainer =
     methods::trainer_for<Stage1, CorridorMaze<>, methods::Policy, methods::Stage1Priors>::type;
@@ -88,6 +79,8 @@ io::Stage1ConfigFile make_config(const BcOptions& o) {
   }
   return cfg;
 }
+
+}  // namespace
 
 int run_bc(const BcOptions& o) {
   if (o.env != "corridor")
@@ -182,6 +175,8 @@ int run_bc(const BcOptions& o) {
               out.string().c_str());
   return 0;
 }
+
+namespace {
 
 void setup_bc(CLI::App& app, Outcome& outcome) {
   CLI::App* cmd = app.add_subcommand(

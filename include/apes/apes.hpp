@@ -12,7 +12,7 @@
 #include "apes/igf.hpp"       // information gating functions, the learnt attention mask
 #include "apes/policy.hpp"    // HighLevel, LowLevel, Flat, policy<>, priors, their networks
 #include "apes/data.hpp"      // episode replay, batch assembly
-#include "apes/algo.hpp"      // stage 1 (behavioural cloning with DAgger, all priors)
-#include "apes/methods.hpp"   // Apes, ApesH20, ..., the method registry
+#include "apes/algo.hpp"      // stage 1 (BC with DAgger, all priors), stage 2 (transfer RL), SAC
+#include "apes/methods.hpp"   // the ten methods (Apes ... ApesH1Flat), the registry
 #include "apes/io.hpp"        // strict JSON configs, atomic JSON files, progress, checkpoints
 // clang-format on

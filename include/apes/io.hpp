@@ -6,3 +6,4 @@
 #include "apes/io/json_file.hpp"
 #include "apes/io/progress.hpp"
 #include "apes/io/stage1_config.hpp"
+#include "apes/io/stage2_config.hpp"

@@ -9,44 +9,22 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
+#include "../support/run_cli.hpp"
+
 #ifdef APES_CLI
 namespace {
-
-struct Run {
-  int code = -1;
-  std::string out;
-};
-
-Run apes(const std::string& args) {
-  const std::string cmd = std::string("OMP_NUM_THREADS=1 '") + APES_CLI + "' " + args + " 2>&1";
-  Run r;
-  FILE* p = popen(cmd.c_str(), "r");
-  REQUIRE(p != nullptr);
-  std::array<char, 4096> buf{};
-  std::size_t n = 0;
-  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
-  const int status = pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
-
-nlohmann::json read(const std::filesystem::path& p) {
-  std::ifstream in(p);
-  return nlohmann::json::parse(in);
-}
-
+using apes::test::Run;
+Run cli(const std::string& args) { return apes::test::run_apes(APES_CLI, args); }
+nlohmann::json read(const std::filesystem::path& p) { return apes::test::read_json(p); }
 std::filesystem::path scratch(const std::string& name) {
-  auto p = std::filesystem::temp_directory_path() / ("apes-bc-cli-" + name);
-  std::filesystem::remove_all(p);
-  return p;
+  return apes::test::scratch("bc-cli-" + name);
 }
-
 }  // namespace
 
 TEST_CASE("apes bc on the smoke preset writes its config, checkpoint, result and attention") {
   const auto dir = scratch("smoke");
-  const Run r = apes("bc --env corridor --preset smoke --seed 3 --out '" + dir.string() +
-                     "' --set episodes=48");
+  const Run r = cli("bc --env corridor --preset smoke --seed 3 --out '" + dir.string() +
+                    "' --set episodes=48");
   INFO(r.out);
   REQUIRE(r.code == 0);
   CHECK(r.out.find("apes-h1-flat") != std::string::npos);  // the result table
@@ -75,7 +53,7 @@ TEST_CASE("apes bc on the smoke preset writes its config, checkpoint, result and
   // The saved config reproduces the run.
   const auto again = scratch("again");
   const Run r2 =
-      apes("bc --config '" + (dir / "config.json").string() + "' --out '" + again.string() + "'");
+      cli("bc --config '" + (dir / "config.json").string() + "' --out '" + again.string() + "'");
   REQUIRE(r2.code == 0);
   CHECK(read(again / "result.json").at("priors") == priors);
   std::filesystem::remove_all(dir);
@@ -85,20 +63,20 @@ TEST_CASE("apes bc on the smoke preset writes its config, checkpoint, result and
 TEST_CASE("apes bc rejects bad input with exit code 2 and a message naming it") {
   const auto dir = scratch("bad");
   const std::string out = " --out '" + dir.string() + "'";
-  Run r = apes("bc --preset smoke --set mask_lrr=1" + out);
+  Run r = cli("bc --preset smoke --set mask_lrr=1" + out);
   CHECK(r.code == 2);
   CHECK(r.out.find("mask_lrr") != std::string::npos);
-  r = apes("bc --preset fast" + out);
+  r = cli("bc --preset fast" + out);
   CHECK(r.code == 2);
   CHECK(r.out.find("valid presets") != std::string::npos);
-  r = apes("bc --env pendulum --preset smoke" + out);
+  r = cli("bc --env pendulum --preset smoke" + out);
   CHECK(r.code == 2);
   std::filesystem::create_directories(dir);
   {
     std::ofstream f(dir / "bad.json");
     f << R"({"lr": "big"})";
   }
-  r = apes("bc --preset smoke --config '" + (dir / "bad.json").string() + "'" + out);
+  r = cli("bc --preset smoke --config '" + (dir / "bad.json").string() + "'" + out);
   CHECK(r.code == 2);
   CHECK(r.out.find("bad.json") != std::string::npos);
   CHECK(r.out.find("\"lr\"") != std::string::npos);

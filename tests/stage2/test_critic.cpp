@@ -110,3 +110,29 @@ TEST_CASE("The fixed-parameter critic path matches the online Q values and leave
   CHECK(gx.norm() > 0);
   for (auto* p : critic.parameters()) CHECK(p->grad.norm() == 0);
 }
+
+TEST_CASE("latent_q equals full forward passes at each action") {
+  apes::Rng rng(11);
+  apes::algo::DoubleCritic<float> critic(6, 2, {{16, 8}, 1e-3, 0.5}, rng);
+  // Move the targets away from the online networks so both sets are distinct.
+  for (auto* p : critic.parameters()) p->value.array() += 0.1f;
+  const apes::Index n = 7;
+  apes::MatrixR x(n, 6);
+  for (apes::Index i = 0; i < x.size(); ++i) x.data()[i] = float(rng.normal());
+  std::vector<apes::MatrixR> actions(3, apes::MatrixR(n, 2));
+  for (auto& a : actions)
+    for (apes::Index i = 0; i < a.size(); ++i) a.data()[i] = float(rng.uniform(-1, 1));
+  for (bool target : {false, true}) {
+    std::array<apes::MatrixR, 2> out;
+    critic.latent_q(target, x, std::span<const apes::MatrixR>(actions), out);
+    for (std::size_t z = 0; z < actions.size(); ++z) {
+      apes::MatrixR xa(n, 8);
+      xa << x, actions[z];
+      for (std::size_t i = 0; i < 2; ++i) {
+        const apes::MatrixR full = (target ? critic.target(i) : critic.online(i)).predict(xa);
+        for (apes::Index r = 0; r < n; ++r)
+          CHECK(out[i](r, apes::Index(z)) == Approx(full(r, 0)).epsilon(1e-4).margin(1e-5));
+      }
+    }
+  }
+}

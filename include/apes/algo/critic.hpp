@@ -14,7 +14,9 @@
 
 #include <array>
 #include <cstddef>
+#include <span>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "apes/algo/retrace.hpp"
@@ -95,6 +97,52 @@ class DoubleCritic {
     out = q[0]->cwiseMin(*q[1]);
   }
 
+  /// min(Q_1, Q_2) (n x 1) of the online networks into out, tape-free (the policy objective's
+  /// values when they need no gradient: a frozen low level's actions).
+  void online_min(const Matrix<S>& xa, Matrix<S>& out) {
+    check(xa.cols() == input_dim_ + action_dim_,
+          "DoubleCritic::online_min: xa has the wrong width");
+    const Matrix<S>& q1 = online_[0].forward(xa, ws_[0]);
+    const Matrix<S>& q2 = online_[1].forward(xa, ws_[1]);
+    out = q1.cwiseMin(q2);
+  }
+
+  /// Q_1 and Q_2 (online or target networks, tape-free) at one input x (n x input_dim) and Z
+  /// actions a_z (each n x action_dim): out[i] is n x Z with column z = Q_i(x, a_z). The first
+  /// layer's input part is computed once for all z ([x, a] W_1 = x W_1x + a W_1a), which makes
+  /// the values of the K latents' actions (stage 2's V(x) and policy objective) about twice as
+  /// cheap as K full forward passes.
+  void latent_q(bool target, const Matrix<S>& x, std::span<const Matrix<S>> actions,
+                std::array<Matrix<S>, 2>& out) {
+    check(x.cols() == input_dim_, "DoubleCritic::latent_q: x has the wrong width");
+    const Index n = x.rows(), Z = static_cast<Index>(actions.size());
+    for (std::size_t i = 0; i < 2; ++i) {
+      const nn::Mlp<S>& net = target ? target_[i] : online_[i];
+      const auto layers = net.layers();
+      const Matrix<S>& w1 = layers[0].weight.value;
+      hx_.noalias() = x * w1.topRows(input_dim_);
+      hx_.rowwise() += layers[0].bias.value.row(0);
+      out[i].resize(n, Z);
+      for (Index z = 0; z < Z; ++z) {
+        const Matrix<S>& a = actions[static_cast<std::size_t>(z)];
+        check(a.rows() == n && a.cols() == action_dim_,
+              "DoubleCritic::latent_q: an action matrix has the wrong shape");
+        h_ = hx_;
+        h_.noalias() += a * w1.bottomRows(action_dim_);
+        nn::activate_inplace(layers.size() == 1 ? net.config().output : net.config().activation,
+                             h_);
+        for (std::size_t l = 1; l < layers.size(); ++l) {
+          h2_.noalias() = h_ * layers[l].weight.value;
+          h2_.rowwise() += layers[l].bias.value.row(0);
+          nn::activate_inplace(
+              l + 1 == layers.size() ? net.config().output : net.config().activation, h2_);
+          std::swap(h_, h2_);
+        }
+        out[i].col(z) = h_.col(0);
+      }
+    }
+  }
+
   /// One Adam step of both online critics towards y with the validity mask (y and mask hold
   /// one entry per row of xa, in any shape with xa.rows() entries, read row-major). Returns the
   /// loss sum_i masked_mean((Q_i - y)^2) / 2 before the step. Targets are not moved; call
@@ -144,7 +192,7 @@ class DoubleCritic {
   nn::Adam<S> opt_;
   ad::Tape<S> tape_;
   std::array<nn::MlpWorkspace<S>, 2> ws_;
-  Matrix<S> y_, mask_;
+  Matrix<S> y_, mask_, hx_, h_, h2_;
 };
 
 /// The double-Q Retrace target: the element-wise minimum of the Retrace targets computed with

@@ -8,6 +8,11 @@
 // matrix and applies its mask itself), then assemble() writes all of them, the validity mask and
 // the pre-squash behavioural-cloning targets u = atanh(clip(a_expert)) (policy/action_map.hpp).
 // After the first assembly of a given batch size nothing allocates.
+//
+// Stage 2 needs the state after an episode's last step too (Retrace bootstraps from V(x_L) at a
+// time-limit end): constructed with `with_final = true`, each episode gets max_length + 1 rows,
+// row b * (max_length + 1) + t for t = 0 .. L, where row L holds x_L's inputs with valid = 0 and
+// state_valid = 1 (state_valid marks every row that holds a real x_t, t <= L).
 #pragma once
 
 #include <cstddef>
@@ -34,8 +39,8 @@ class Batch {
                           const Task&, std::span<Real>);
 
   /// max_length: the longest episode (the horizon); clip: |a| clip of the targets.
-  explicit Batch(std::size_t max_length, double target_clip = 0.999)
-      : max_length_(max_length), clip_(target_clip) {
+  explicit Batch(std::size_t max_length, double target_clip = 0.999, bool with_final = false)
+      : max_length_(max_length), clip_(target_clip), with_final_(with_final) {
     check(max_length > 0, "Batch needs a positive maximum episode length");
     check(target_clip > 0 && target_clip < 1, "Batch: the target clip must lie in (0, 1)");
   }
@@ -53,9 +58,11 @@ class Batch {
 
   /// Writes every registered input, the mask and the targets for `episodes` of `replay`.
   void assemble(const EpisodeReplay<E>& replay, std::span<const std::size_t> episodes) {
-    const Index rows = static_cast<Index>(episodes.size() * max_length_);
+    const std::size_t stride = this->stride();
+    const Index rows = static_cast<Index>(episodes.size() * stride);
     constexpr Index d = static_cast<Index>(E::action_dim);
     valid_.setZero(rows, 1);
+    if (with_final_) state_valid_.setZero(rows, 1);
     targets_.setZero(rows, d);
     for (auto& in : inputs_) in.values.setZero(rows, in.size);
     steps_ = 0;
@@ -67,10 +74,14 @@ class Batch {
                     "data::Batch");
       const std::span<const Observation> obs(ep.observations);
       const std::span<const Action> act(ep.actions);
-      for (std::size_t t = 0; t < ep.length(); ++t) {
-        const Index row = static_cast<Index>(b * max_length_ + t);
-        valid_(row, 0) = 1;
-        ActionMap<E>::target(ep.targets[t], clip_, std::span<Real>(targets_.row(row).data(), d));
+      const std::size_t last = with_final_ ? ep.length() : ep.length() - 1;
+      for (std::size_t t = 0; t <= last; ++t) {
+        const Index row = static_cast<Index>(b * stride + t);
+        if (with_final_) state_valid_(row, 0) = 1;
+        if (t < ep.length()) {
+          valid_(row, 0) = 1;
+          ActionMap<E>::target(ep.targets[t], clip_, std::span<Real>(targets_.row(row).data(), d));
+        }
         for (auto& in : inputs_)
           in.write(t, obs, act, ep.task,
                    std::span<Real>(in.values.row(row).data(), static_cast<std::size_t>(in.size)));
@@ -90,6 +101,13 @@ class Batch {
   }
   /// 1 for real steps, 0 for padding (n x 1).
   const MatrixR& valid() const { return valid_; }
+  /// With with_final: 1 for every row holding a real x_t (t <= L), 0 on padding (n x 1).
+  const MatrixR& state_valid() const {
+    check(with_final_, "data::Batch::state_valid needs a batch built with with_final");
+    return state_valid_;
+  }
+  /// Rows per episode: max_length, plus one with with_final.
+  std::size_t stride() const { return max_length_ + (with_final_ ? 1 : 0); }
   /// Pre-squash expert targets u (n x action_dim).
   const MatrixR& targets() const { return targets_; }
   Index rows() const { return valid_.rows(); }
@@ -106,8 +124,9 @@ class Batch {
   };
   std::size_t max_length_;
   double clip_;
+  bool with_final_;
   std::vector<InputBuffer> inputs_;
-  MatrixR valid_, targets_;
+  MatrixR valid_, state_valid_, targets_;
   std::size_t steps_ = 0;
 };
 

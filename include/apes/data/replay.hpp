@@ -35,6 +35,10 @@ class EpisodeReplay {
         episode.targets.size() != episode.actions.size() || episode.actions.empty())
       throw Error("an episode needs T >= 1 actions, T targets and T + 1 observations",
                   "EpisodeReplay::add");
+    if ((!episode.rewards.empty() && episode.rewards.size() != episode.actions.size()) ||
+        (!episode.log_mu.empty() && episode.log_mu.size() != episode.actions.size()))
+      throw Error("an episode's rewards and behaviour densities need one entry per action",
+                  "EpisodeReplay::add");
     if (episodes_.size() < capacity_) {
       episodes_.push_back(std::move(episode));
     } else {

@@ -1,18 +1,29 @@
-// The paper's methods as named compile-time configurations (appendix D, table "Full experimental
-// setup"): the stage-1 priors and the policy they distil. A method type carries its run-time
-// name and its prior spec; the registry (methods/registry.hpp) maps names to types.
+// The paper's ten methods as named compile-time configurations (appendix D, table "Full
+// experimental setup"). A method type carries its run-time name, its prior spec (NoPrior for the
+// three without one) and its stage-2 shape; the registry (methods/registry.hpp) maps names to
+// types. pi^H always sees x_k (the history of depth 24 and the task), pi^L sees s_t.
 //
-//   name            pi^H_0 input           pi^L_0        KL level   pi^L = pi^L_0
-//   apes            Attention(x_{t-20:t})  (pi^L)        z          yes
-//   apes-h20        x_{t-20:t}             (pi^L)        z          yes
-//   apes-h10        x_{t-10:t}             (pi^L)        z          yes
-//   apes-h1         x_{t-1:t}              (pi^L)        z          yes
-//   apes-s          s_t                    (pi^L)        z          yes
-//   apes-h1-kl-a    x_{t-1:t}              s_t (own)     a          no
-//   apes-h1-flat    (flat prior on x_{t-1:t})            a          no
+//   name            pi^H_0 input           pi^L_0        KL level   pi^L = pi^L_0   reused in stage
+//   2 apes            Attention(x_{t-20:t})  (pi^L)        z          yes             pi^H_0, pi^L
+//   apes-h20        x_{t-20:t}             (pi^L)        z          yes             pi^H_0, pi^L
+//   apes-h10        x_{t-10:t}             (pi^L)        z          yes             pi^H_0, pi^L
+//   apes-h1         x_{t-1:t}              (pi^L)        z          yes             pi^H_0, pi^L
+//   apes-s          s_t                    (pi^L)        z          yes             pi^H_0, pi^L
+//   apes-no-prior   -                      -             (z)        -               pi^L
+//   hier-rec-sac    -                      -             (a)        -               -
+//   rec-sac         - (flat pi on x_k)     -             (a)        -               -
+//   apes-h1-kl-a    x_{t-1:t}              s_t (own)     a          no              pi^H_0, pi^L_0
+//   apes-h1-flat    (flat prior on x_{t-1:t})            a          no              pi^L_0 (flat)
+//
+// Stage-2 shape: `reuses_low_level` (pi^L comes frozen from stage 1, so only pi^H learns and
+// the objective is over z exactly), `flat_policy` (one tanh Gaussian on x_k instead of
+// pi^H pi^L) and `kl_level` (where the regulariser acts: the latent z or the action a). The
+// three methods without a learnt prior regularise against the uniform prior at that level
+// (docs/stage2.md).
 #pragma once
 
 #include <string_view>
+#include <type_traits>
 
 #include "apes/dist/categorical.hpp"
 #include "apes/dist/tanh_gaussian.hpp"
@@ -26,35 +37,78 @@ using Latent = Categorical<10>;
 
 /// pi = pi^H(z | x_{t-24:t}, k) pi^L(a | s_t, z) (CorridorMaze's pi^H depth 24).
 using Policy = policy<HighLevel<Latent, igf::Full<24>>, LowLevel<Tanh, igf::State>>;
+/// RecSAC's flat policy: one tanh Gaussian on x_k.
+using FlatPolicy = Flat<Tanh, igf::Full<24>>;
 
-struct Apes {
+/// The prior of a method that has none (it regularises against the uniform prior).
+struct NoPrior {
+  static constexpr KlLevel kl_level = KlLevel::z;  // unused; the method's own kl_level counts
+};
+
+namespace detail {
+/// The stage-2 shape of a method with a prior shared with pi^L (KL over z, pi^L reused).
+struct LatentTransfer {
+  static constexpr bool reuses_low_level = true;
+  static constexpr bool flat_policy = false;
+  static constexpr KlLevel kl_level = KlLevel::z;
+};
+/// The stage-2 shape of a method regularised at the action level with a new pi^H pi^L.
+struct ActionTransfer {
+  static constexpr bool reuses_low_level = false;
+  static constexpr bool flat_policy = false;
+  static constexpr KlLevel kl_level = KlLevel::a;
+};
+}  // namespace detail
+
+struct Apes : detail::LatentTransfer {
   static constexpr std::string_view name = "apes";
   using prior = SharedLowLevelPrior<HighLevel<Latent, igf::Attention<igf::History<20>>>>;
 };
-struct ApesH20 {
+struct ApesH20 : detail::LatentTransfer {
   static constexpr std::string_view name = "apes-h20";
   using prior = SharedLowLevelPrior<HighLevel<Latent, igf::History<20>>>;
 };
-struct ApesH10 {
+struct ApesH10 : detail::LatentTransfer {
   static constexpr std::string_view name = "apes-h10";
   using prior = SharedLowLevelPrior<HighLevel<Latent, igf::History<10>>>;
 };
-struct ApesH1 {
+struct ApesH1 : detail::LatentTransfer {
   static constexpr std::string_view name = "apes-h1";
   using prior = SharedLowLevelPrior<HighLevel<Latent, igf::History<1>>>;
 };
-struct ApesS {
+struct ApesS : detail::LatentTransfer {
   static constexpr std::string_view name = "apes-s";
   using prior = SharedLowLevelPrior<HighLevel<Latent, igf::State>>;
 };
-struct ApesH1KlA {
+struct ApesH1KlA : detail::ActionTransfer {
   static constexpr std::string_view name = "apes-h1-kl-a";
   using prior = OwnLowLevelPrior<HighLevel<Latent, igf::History<1>>, LowLevel<Tanh, igf::State>>;
 };
-struct ApesH1Flat {
+struct ApesH1Flat : detail::ActionTransfer {
   static constexpr std::string_view name = "apes-h1-flat";
   using prior = FlatPrior<Flat<Tanh, igf::History<1>>>;
 };
+
+struct ApesNoPrior : detail::LatentTransfer {
+  static constexpr std::string_view name = "apes-no-prior";
+  using prior = NoPrior;
+};
+struct HierRecSac : detail::ActionTransfer {
+  static constexpr std::string_view name = "hier-rec-sac";
+  using prior = NoPrior;
+};
+struct RecSac : detail::ActionTransfer {
+  static constexpr std::string_view name = "rec-sac";
+  using prior = NoPrior;
+  static constexpr bool flat_policy = true;
+};
+
+/// Whether method M has a learnt prior (and so needs a stage-1 run).
+template <class M>
+inline constexpr bool has_prior_v = !std::is_same_v<typename M::prior, NoPrior>;
+/// Whether method M needs a stage-1 run (a prior or a reused low level).
+template <class M>
+inline constexpr bool needs_stage1_v = has_prior_v<M> || M::reuses_low_level;
 
 /// A compile-time list of methods.
 template <class... M>
@@ -64,5 +118,8 @@ struct List {
 
 /// The priors stage 1 trains in one run, in the order of result.json.
 using Stage1Priors = List<Apes, ApesH20, ApesH10, ApesH1, ApesS, ApesH1KlA, ApesH1Flat>;
+/// Every method of the paper (Tables 2 and 3), in the order of Table 2 then Table 3.
+using All = List<Apes, ApesH20, ApesH10, ApesH1, ApesS, ApesNoPrior, HierRecSac, RecSac, ApesH1KlA,
+                 ApesH1Flat>;
 
 }  // namespace apes::methods

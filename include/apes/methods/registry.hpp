@@ -8,6 +8,7 @@
 #include <type_traits>
 #include <vector>
 
+#include "apes/algo/stage2.hpp"
 #include "apes/core/error.hpp"
 #include "apes/methods/priors.hpp"
 
@@ -37,5 +38,10 @@ template <template <class, class, class...> class Trainer, class E, class Pol, c
 struct trainer_for<Trainer, E, Pol, List<M...>> {
   using type = Trainer<E, Pol, M...>;
 };
+
+/// The stage-2 trainer of method M on environment E (pi = methods::Policy, RecSAC's flat pi =
+/// methods::FlatPolicy).
+template <class E, class M>
+using Transfer = Stage2<E, Policy, FlatPolicy, M>;
 
 }  // namespace apes::methods

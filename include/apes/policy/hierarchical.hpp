@@ -9,6 +9,10 @@
 // (policy/action_map.hpp). Deterministic evaluation takes the most likely z and tanh(mu_z).
 #pragma once
 
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
 #include <span>
 #include <string>
 
@@ -38,6 +42,38 @@ Matrix<S> mixture_log_prob_packed(const Tanh& dist, const Matrix<S>& logits, con
   const Index w = heads.cols() / 2;
   const Matrix<S> mean = heads.leftCols(w), log_std = heads.rightCols(w);
   return mixture_log_prob<S>(dist, logits, mean, log_std, u);
+}
+
+/// Tape-free and allocation-free: log pi(tanh(u)) for row `row` of high-level logits (n x K) and a
+/// packed low-level output (n x 2 K d), at the pre-squash u (d values).
+template <class S>
+S mixture_log_prob_packed_row(const Tanh& dist, const Matrix<S>& logits, const Matrix<S>& heads,
+                              Index row, std::span<const S> u) {
+  const Index k = logits.cols(), d = static_cast<Index>(u.size()), w = heads.cols() / 2;
+  const S half_log_2pi = static_cast<S>(0.5 * std::log(2 * std::numbers::pi));
+  S lmax = logits(row, 0);
+  for (Index z = 1; z < k; ++z) lmax = std::max(lmax, logits(row, z));
+  S norm = 0;
+  for (Index z = 0; z < k; ++z) norm += std::exp(logits(row, z) - lmax);
+  const S log_norm = lmax + std::log(norm);
+  S best = -std::numeric_limits<S>::infinity();
+  S terms[64];
+  check(k <= 64, "mixture_log_prob_packed_row supports at most 64 latents");
+  for (Index z = 0; z < k; ++z) {
+    S t = logits(row, z) - log_norm;
+    for (Index j = 0; j < d; ++j) {
+      const S ls = dist.clip_log_std(heads(row, w + z * d + j));
+      const S e = (u[static_cast<std::size_t>(j)] - heads(row, z * d + j)) * std::exp(-ls);
+      t += S(-0.5) * e * e - ls - half_log_2pi;
+    }
+    terms[z] = t;
+    best = std::max(best, t);
+  }
+  S sum = 0;
+  for (Index z = 0; z < k; ++z) sum += std::exp(terms[z] - best);
+  S corr = 0;
+  for (Index j = 0; j < d; ++j) corr += dist::detail::log_dtanh(u[static_cast<std::size_t>(j)]);
+  return best + std::log(sum) - corr;
 }
 
 /// Draws (or, deterministic, takes the mode of) u ~ pi^L(. | z) for row `row` of a packed

@@ -1,0 +1,46 @@
+// The two stages as functions, shared by `apes bc`, `apes transfer` and `apes run` (which runs
+// both).
+#pragma once
+
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+namespace apes::cli {
+
+struct BcOptions {
+  std::string env = "corridor";
+  std::string preset = "quick";
+  std::uint64_t seed = 0;
+  bool seed_given = false;
+  std::string out;
+  std::string config;
+  std::vector<std::string> overrides;
+};
+
+/// Stage 1 into o.out (config.json, checkpoint/, result.json, attention.json); prints a table.
+int run_bc(const BcOptions& o);
+
+struct TransferOptions {
+  std::string env = "corridor";
+  std::string task = "sparse-2";
+  std::string method = "apes";
+  std::string from;  // the stage-1 run directory (needed by methods that reuse modules)
+  std::string preset = "quick";
+  std::uint64_t seed = 0;
+  bool seed_given = false;
+  std::string out;
+  std::string config;
+  std::vector<std::string> overrides;
+  bool quiet_table = false;  // `apes run` prints one table for all methods
+};
+
+/// Stage 2 into o.out (config.json, metrics.csv, checkpoint/, result.json); returns result.json.
+nlohmann::json run_transfer(const TransferOptions& o);
+
+/// The paper's number for a method on a CorridorMaze transfer task (Tables 2 and 3): mean and
+/// standard deviation over 7 seeds; false when the paper has none.
+bool paper_result(const std::string& method, const std::string& task, double& mean, double& std);
+
+}  // namespace apes::cli

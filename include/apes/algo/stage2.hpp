@@ -1,0 +1,880 @@
+// apes::Stage2: the paper's stage 2 (section 4, appendix A.3, D.3): the modules a method reuses
+// from stage 1 are frozen, a new high-level policy pi^H is created, and it is trained on the
+// transfer task with KL-regularised off-policy RL over whole episodes, with a Retrace(lambda)
+// double critic.
+//
+// Collection (appendix A, algorithm "collect" with dag = False): the agent acts with samples of
+// its current policy; every step stores the executed action, the reward and the behaviour
+// density log mu(a_t | x_t) (the exact mixture), and whole episodes go into an episode replay.
+//
+// Critic (appendix A.3, eq. "retrace", "TD"): Q(x_k, a) on the tiled history and task (the
+// input of pi^H, history depth 24) and the squashed action; two online and two target networks
+// (Polyak rate = the "Q update rate"); Retrace targets over entire sampled episodes with
+// c_t = lambda min(1, pi(a_t|x_t) / mu(a_t|x_t)) and V(x) = E_pi Q'(x, .) (exact over z, one
+// action per latent), computed with each target network, their minimum the target; a time-limit
+// end bootstraps from V(x_L), a terminal end does not; padded steps are masked out. As in the
+// paper's eq. "retrace", V holds no KL or entropy term: the regulariser acts on the policy only.
+//
+// Policy objectives (eq. 3, appendix A.2, eq. 9), expectations over the valid steps of a batch:
+//   latent level, frozen shared pi^L (Apes, ApesH20, ApesH10, ApesH1, ApesS, ApesNoPrior):
+//     max  sum_z pi^H(z|x) min_i Q_i(x, a_z)  -  beta_0 KL(pi^H || pi^H_0)  -  beta_u KL(pi^H || U)
+//     a_z ~ pi^L(.|s, z) from the frozen low level, one draw per latent: exact over z, and the
+//     KLs are exact categorical KLs. ApesNoPrior has no pi^H_0: its uniform weight is
+//     beta_0 + beta_u (the uniform prior takes the learnt prior's place).
+//   action level, new pi^H and pi^L (ApesH1KlA, ApesH1Flat, HierRecSac) or a flat pi (RecSac):
+//     max  sum_z pi^H(z|x) [ min_i Q_i(x, a_z) - beta_0 (log pi(a_z) - log pi_0(a_z))
+//                            - beta_u (log pi(a_z) - log U(a_z)) ]
+//     a_z = tanh(mu_z + sigma_z eps) reparameterised, pi's and pi_0's mixture densities exact.
+//     The two methods without a prior (HierRecSac, RecSac) are SAC: their regulariser is
+//     alpha log pi(a) with softlearning's automatic temperature (target entropy -|A|).
+#pragma once
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <concepts>
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <limits>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <numbers>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <type_traits>
+#include <utility>
+#include <vector>
+
+#include "apes/algo/critic.hpp"
+#include "apes/algo/retrace.hpp"
+#include "apes/algo/stage1_config.hpp"
+#include "apes/algo/stage2_config.hpp"
+#include "apes/autodiff.hpp"
+#include "apes/core/error.hpp"
+#include "apes/core/rng.hpp"
+#include "apes/core/types.hpp"
+#include "apes/data.hpp"
+#include "apes/dist.hpp"
+#include "apes/env/concepts.hpp"
+#include "apes/env/rollout.hpp"
+#include "apes/igf.hpp"
+#include "apes/nn.hpp"
+#include "apes/policy.hpp"
+
+namespace apes {
+
+/// A stage-2 method: its run-time name, its prior (a PriorSpec, or any other type for "none") and
+/// its stage-2 shape (methods/priors.hpp).
+template <class M>
+concept Stage2Method = requires {
+  { M::name } -> std::convertible_to<std::string_view>;
+  typename M::prior;
+  { M::reuses_low_level } -> std::convertible_to<bool>;
+  { M::flat_policy } -> std::convertible_to<bool>;
+  { M::kl_level } -> std::convertible_to<KlLevel>;
+};
+
+/// Where the reused modules come from: a stage-1 checkpoint directory (Stage1::save_checkpoint)
+/// and the module sizes of that run (its config.json).
+struct Stage1Modules {
+  std::filesystem::path checkpoint;
+  std::vector<std::int64_t> low_hidden = {512, 512};
+  std::vector<std::int64_t> prior_hidden = {512, 512};
+  double low_log_std_min = -20, low_log_std_max = -3;
+  double prior_log_std_min = -20, prior_log_std_max = 2;
+
+  /// The modules of a stage-1 run with configuration `c` whose checkpoint is in `dir`.
+  static Stage1Modules of(const Stage1Config& c, std::filesystem::path dir) {
+    Stage1Modules m;
+    m.checkpoint = std::move(dir);
+    m.low_hidden = c.low_hidden;
+    m.prior_hidden = c.prior_hidden;
+    m.low_log_std_min = c.low_log_std_min;
+    m.low_log_std_max = c.low_log_std_max;
+    m.prior_log_std_min = c.prior_log_std_min;
+    m.prior_log_std_max = c.prior_log_std_max;
+    return m;
+  }
+};
+
+/// The losses and statistics of one update.
+struct Stage2Losses {
+  double critic = 0;       // sum_i masked_mean((Q_i - Y)^2) / 2
+  double q_mean = 0;       // mean online min Q at the policy's actions
+  double kl_prior = 0;     // E KL(pi || pi_0) at the method's level (0 without a prior)
+  double kl_uniform = 0;   // E KL(pi || U) at the method's level (sampled at level a)
+  double alpha = 0;        // SAC temperature (RecSac, HierRecSac), else 0
+  double ratio_mean = 0;   // mean truncated importance weight c_t / lambda
+  double target_mean = 0;  // mean Retrace target
+};
+
+struct Stage2Progress {
+  std::int64_t env_steps = 0;
+  std::int64_t total_env_steps = 0;
+  std::int64_t updates = 0;
+  std::int64_t episodes = 0;
+  double seconds = 0;
+  double train_return = 0;   // mean return of the last (up to) 20 training episodes
+  double eval_return = NAN;  // the latest learning-curve point (NaN before the first)
+  const Stage2Losses* losses = nullptr;
+};
+
+struct Stage2Result {
+  double return_mean = 0, return_std = 0, success_rate = 0;
+  std::int64_t eval_episodes = 0;
+  std::int64_t env_steps = 0, updates = 0, episodes = 0;
+  double train_seconds = 0;
+  std::vector<std::pair<std::int64_t, double>> curve;  // [env_steps, return_mean]
+};
+
+template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
+requires TaskEnvironment<E> && std::default_initializable<E>
+class Stage2 {
+ public:
+  static constexpr bool flat = M::flat_policy;
+  static constexpr bool reuse_low = M::reuses_low_level;
+  static constexpr bool has_prior = PriorSpec<typename M::prior>;
+  static constexpr KlLevel level = M::kl_level;
+  static constexpr bool sac = !has_prior && level == KlLevel::a;  // RecSac, HierRecSac
+  static constexpr int K = PolicySpec::latents;
+  static constexpr Index d = static_cast<Index>(E::action_dim);
+  using HighIgf = typename PolicySpec::high::igf;
+  using LowIgf = typename PolicySpec::low::igf;
+  using CriticIgf = HighIgf;  // Q sees pi^H's input (the paper: same history depth)
+  using Hier = HierarchicalPolicy<PolicySpec, E, Real>;
+  using FlatPi = FlatNet<FlatSpec, E, Real>;
+  using Observation = typename E::Observation;
+  using Action = typename E::Action;
+  using Callback = std::function<void(const Stage2Progress&)>;
+
+  static_assert(!(reuse_low && flat), "a flat policy has no low level to reuse");
+  static_assert(!(reuse_low && level == KlLevel::a),
+                "a reused (frozen) low level is regularised at the latent level");
+  static_assert(!has_prior || PolicySpec::latents == K);
+  static_assert(std::same_as<typename FlatSpec::igf, HighIgf>,
+                "RecSAC's flat policy sees pi^H's input (x_k)");
+
+  /// `stage1` is needed when the method reuses stage-1 modules (a prior or pi^L); else ignored.
+  Stage2(const Stage2Config& config, const typename E::Task& task,
+         const Stage1Modules* stage1 = nullptr)
+      : config_(checked(config)),
+        task_(task),
+        horizon_(horizon_of(task)),
+        rng_(config.seed, 10),
+        collect_rng_(config.seed, 11),
+        replay_(static_cast<std::size_t>(config.replay_capacity)),
+        batch_(horizon_, config.action_clip, true),
+        pi_opt_(adam(config.pi_lr)),
+        alpha_opt_(adam(config.alpha_lr)) {
+    if constexpr (has_prior || reuse_low)
+      check(stage1 != nullptr, std::string("method ") + std::string(M::name) +
+                                   " reuses stage-1 modules: give the stage-1 run (--from)");
+    Rng init(config.seed, 12);
+    ModuleConfig high = module(config.high_hidden);
+    if constexpr (flat) {
+      pi_flat_ = FlatPi(module(config.low_hidden, config.low_log_std_min, config.low_log_std_max),
+                        init, "pi");
+    } else {
+      ModuleConfig low =
+          reuse_low ? module(stage1->low_hidden, stage1->low_log_std_min, stage1->low_log_std_max)
+                    : module(config.low_hidden, config.low_log_std_min, config.low_log_std_max);
+      pi_ = Hier(high, low, init, "pi");
+      if constexpr (reuse_low)
+        nn::load_parameters(stage1->checkpoint / "pi_l.params", pi_.low().all_parameters());
+    }
+    if constexpr (has_prior) {
+      prior_ = PriorType(
+          module(stage1->prior_hidden),
+          module(stage1->prior_hidden, stage1->prior_log_std_min, stage1->prior_log_std_max), init,
+          std::string(M::name));
+      nn::load_parameters(stage1->checkpoint / (std::string(M::name) + ".params"),
+                          prior_.all_parameters());
+    }
+    critic_.emplace(static_cast<Index>(igf::input_size_v<CriticIgf, E>), d,
+                    algo::CriticConfig{to_index(config.critic_hidden), config.q_lr, config.tau},
+                    init);
+    if constexpr (flat) {
+      trainable_ = pi_flat_.all_parameters();
+    } else if constexpr (reuse_low) {
+      trainable_ = pi_.high().all_parameters();
+    } else {
+      trainable_ = pi_.all_parameters();
+    }
+    log_alpha_ = nn::Parameter<Real>("log_alpha",
+                                     MatrixR::Constant(1, 1, Real(std::log(config.initial_alpha))));
+    alpha_params_ = {&log_alpha_};
+    target_entropy_ = config.target_entropy_per_dim * double(d);
+    batch_.template add_input<HighIgf>();
+    batch_.template add_input<LowIgf>();
+    if constexpr (has_prior) register_prior_inputs();
+    episode_.reserve(horizon_);
+  }
+
+  Stage2(const Stage2&) = delete;
+  Stage2& operator=(const Stage2&) = delete;
+
+  const Stage2Config& config() const { return config_; }
+  std::size_t horizon() const { return horizon_; }
+  std::int64_t env_steps() const { return env_steps_; }
+  std::int64_t updates() const { return updates_; }
+  std::int64_t episodes() const { return episodes_; }
+  const data::EpisodeReplay<E>& replay() const { return replay_; }
+  algo::DoubleCritic<Real>& critic() { return *critic_; }
+  double alpha() const { return std::exp(double(log_alpha_.value(0, 0))); }
+  /// The trainable policy parameters (pi^H, plus pi^L or the flat pi when they are new).
+  const nn::ParameterList<Real>& trainable() const { return trainable_; }
+  Hier& policy() requires(!flat) { return pi_; }
+  FlatPi& flat_policy() requires flat { return pi_flat_; }
+
+  // --- collection ---------------------------------------------------------------------------
+
+  /// Runs one training episode with the current policy (sampled actions) into the replay;
+  /// returns its return. Calls `after_step()` after every env step (used by train()).
+  template <class AfterStep>
+  double collect_episode(AfterStep&& after_step) {
+    E env;
+    env.set_task(task_);
+    data::Episode<E>& ep = episode_;
+    ep.clear();
+    ep.observations.push_back(env.reset(collect_rng_));
+    ep.task = task_features(env);
+    ep.task_id = task_.id;
+    double ret = 0;
+    while (ep.actions.size() < horizon_) {
+      Real log_mu = 0;
+      const Action a = act(ep, false, collect_rng_, &log_mu);
+      const auto s = env.step(a);
+      ep.actions.push_back(a);
+      ep.targets.push_back(a);
+      ep.rewards.push_back(static_cast<Real>(s.reward));
+      ep.log_mu.push_back(log_mu);
+      ep.observations.push_back(s.observation);
+      ret += static_cast<double>(s.reward);
+      ++env_steps_;
+      const bool done = s.done() || ep.actions.size() >= horizon_;
+      if (done) {
+        ep.terminated = s.terminated;
+        ep.ret = ret;
+        ep.success = success_of(env);
+        replay_.add(ep);
+        ++episodes_;
+        push_return(ret);
+      }
+      after_step();
+      if (done) break;
+    }
+    return ret;
+  }
+
+  // --- one update ---------------------------------------------------------------------------
+
+  /// One critic step, one policy step (and a temperature step for SAC methods), then the target
+  /// critics move by tau.
+  const Stage2Losses& update() {
+    const std::size_t B = static_cast<std::size_t>(config_.batch_episodes);
+    sample_.resize(B);
+    replay_.sample(sample_, rng_);
+    batch_.assemble(replay_, sample_);
+    gather_episodes();
+    const MatrixR& x = batch_.template input<CriticIgf>();
+    const MatrixR& valid = batch_.valid();
+
+    // pi at every row (x_0 .. x_L of each episode): logits (and heads) on the policy tape.
+    tape_.clear();
+    nn::zero_grad(trainable_);
+    Forward f = policy_forward();
+    sample_latent_actions(f);
+
+    // --- critic ---------------------------------------------------------------------------
+    exec_a_ = batch_.targets().array().tanh().matrix();
+    concat_into(xa_, x, exec_a_);
+    auto tq = critic_->target_q(xa_);
+    q1_ = *tq[0];
+    q2_ = *tq[1];
+    critic_->latent_q(true, x, std::span<const MatrixR>(az_), lq_);
+    if constexpr (flat) {
+      value1_ = lq_[0];
+      value2_ = lq_[1];
+    } else {
+      value1_ = (weights_.array() * lq_[0].array()).rowwise().sum().matrix();
+      value2_ = (weights_.array() * lq_[1].array()).rowwise().sum().matrix();
+    }
+    log_ratio(f);
+    retrace_targets();
+    concat_into(xa_, x, exec_a_);
+    losses_.critic = critic_->update(xa_, y_, valid);
+
+    // --- policy ---------------------------------------------------------------------------
+    policy_step(f, x, valid);
+    critic_->update_targets();
+    ++updates_;
+    return losses_;
+  }
+
+  // --- training loop ------------------------------------------------------------------------
+
+  /// Collects env_steps steps (updating as configured) with learning-curve evaluations every
+  /// eval_every steps; `callback` sees progress every log_every steps and at the end.
+  void train(const Callback& callback = {}) {
+    const auto start = std::chrono::steady_clock::now();
+    bool running = true;
+    auto report = [&] {
+      if (!callback) return;
+      Stage2Progress p;
+      p.env_steps = env_steps_;
+      p.total_env_steps = config_.env_steps;
+      p.updates = updates_;
+      p.episodes = episodes_;
+      p.seconds = train_seconds_ + (running ? seconds_since(start) : 0.0);
+      p.train_return = recent_return();
+      p.eval_return = curve_.empty() ? NAN : curve_.back().second;
+      p.losses = &losses_;
+      callback(p);
+    };
+    auto after_step = [&] {
+      if (env_steps_ > config_.warmup_steps && !replay_.empty() &&
+          (env_steps_ - config_.warmup_steps) % config_.update_every == 0)
+        for (std::int64_t u = 0; u < config_.updates_per_round; ++u) update();
+      if (env_steps_ % config_.eval_every == 0)
+        curve_.emplace_back(
+            env_steps_,
+            evaluate(config_.curve_episodes, Rng(config_.seed, 20 + curve_.size())).mean());
+      if (env_steps_ % config_.log_every == 0) report();
+    };
+    while (env_steps_ < config_.env_steps) collect_episode(after_step);
+    if (curve_.empty() || curve_.back().first != env_steps_)
+      curve_.emplace_back(
+          env_steps_,
+          evaluate(config_.curve_episodes, Rng(config_.seed, 20 + curve_.size())).mean());
+    train_seconds_ += seconds_since(start);
+    running = false;
+    report();
+  }
+
+  // --- evaluation ---------------------------------------------------------------------------
+
+  /// Returns of `episodes` evaluation episodes on the transfer task (sampled actions, or argmax z
+  /// and the mean action with eval_deterministic).
+  ReturnStats evaluate(std::int64_t episodes, Rng rng) {
+    ReturnStats stats;
+    for (std::int64_t e = 0; e < episodes; ++e) {
+      E env;
+      env.set_task(task_);
+      data::Episode<E>& ep = eval_episode_;
+      ep.clear();
+      ep.observations.push_back(env.reset(rng));
+      ep.task = task_features(env);
+      RolloutResult r;
+      while (r.length < horizon_) {
+        const Action a = act(ep, config_.eval_deterministic, rng, nullptr);
+        const auto s = env.step(a);
+        ep.actions.push_back(a);
+        ep.observations.push_back(s.observation);
+        r.ret += static_cast<double>(s.reward);
+        ++r.length;
+        if (s.done()) break;
+      }
+      r.success = success_of(env);
+      stats.add(r);
+    }
+    return stats;
+  }
+
+  /// The final evaluation (eval_episodes episodes) and the run's counters and curve.
+  Stage2Result result() {
+    const ReturnStats s = evaluate(config_.eval_episodes, Rng(config_.seed, 30));
+    Stage2Result r;
+    r.return_mean = s.mean();
+    r.return_std = s.stddev();
+    r.success_rate = s.success_rate();
+    r.eval_episodes = config_.eval_episodes;
+    r.env_steps = env_steps_;
+    r.updates = updates_;
+    r.episodes = episodes_;
+    r.train_seconds = train_seconds_;
+    r.curve = curve_;
+    return r;
+  }
+
+  // --- checkpoints --------------------------------------------------------------------------
+
+  /// Writes the trained modules into `dir`: pi_h.params (and pi_l.params or pi.params when the
+  /// method trains them) and the four critics (critic.params).
+  void save_checkpoint(const std::filesystem::path& dir) {
+    std::filesystem::create_directories(dir);
+    const nlohmann::json meta = {{"stage", 2}, {"method", std::string(M::name)}};
+    if constexpr (flat) {
+      nn::save_parameters(dir / "pi.params", pi_flat_.all_parameters(), meta);
+    } else {
+      nn::save_parameters(dir / "pi_h.params", pi_.high().all_parameters(), meta);
+      if constexpr (!reuse_low)
+        nn::save_parameters(dir / "pi_l.params", pi_.low().all_parameters(), meta);
+    }
+    nn::ParameterList<Real> q;
+    for (std::size_t i = 0; i < 2; ++i) {
+      for (auto* p : critic_->online(i).parameters()) q.push_back(p);
+      for (auto* p : critic_->target(i).parameters()) q.push_back(p);
+    }
+    nn::save_parameters(dir / "critic.params", q, meta);
+  }
+
+ private:
+  /// pi's values at every batch row; Var members are on tape_.
+  struct Forward {
+    ad::Var<Real> logits;                // n x K (hierarchical)
+    GaussianHeads<ad::Var<Real>> heads;  // n x K d each (new low level) or n x d (flat)
+  };
+
+  static const Stage2Config& checked(const Stage2Config& c) {
+    if (auto problem = c.validate()) throw Error(*problem, "Stage2Config");
+    check(c.env_steps > 0 && c.batch_episodes > 0 && c.update_every > 0 &&
+              c.updates_per_round > 0 && c.replay_capacity > 0 && c.eval_every > 0 &&
+              c.curve_episodes > 0 && c.eval_episodes > 0 && c.log_every > 0,
+          "Stage2Config: counts must be positive");
+    check(c.retrace_lambda >= 0 && c.retrace_lambda <= 1,
+          "Stage2Config: retrace_lambda must lie in [0, 1]");
+    check(c.gamma >= 0 && c.gamma <= 1, "Stage2Config: gamma must lie in [0, 1]");
+    check(c.initial_alpha > 0, "Stage2Config: initial_alpha must be positive");
+    return c;
+  }
+  static std::size_t horizon_of(const typename E::Task& task) {
+    E env;
+    env.set_task(task);
+    return static_cast<std::size_t>(env.horizon());
+  }
+  static double seconds_since(std::chrono::steady_clock::time_point t) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+  }
+  static nn::Adam<Real> adam(double lr) {
+    nn::AdamConfig a;
+    a.lr = lr;
+    return nn::Adam<Real>(a);
+  }
+  static std::vector<Index> to_index(const std::vector<std::int64_t>& v) {
+    return std::vector<Index>(v.begin(), v.end());
+  }
+  static ModuleConfig module(const std::vector<std::int64_t>& hidden, double ls_min = -20,
+                             double ls_max = 2) {
+    ModuleConfig m;
+    m.hidden = to_index(hidden);
+    m.tanh = Tanh{ls_min, ls_max};
+    return m;
+  }
+  static void concat_into(MatrixR& out, const MatrixR& left, const MatrixR& right) {
+    out.resize(left.rows(), left.cols() + right.cols());
+    out.leftCols(left.cols()) = left;
+    out.rightCols(right.cols()) = right;
+  }
+  static constexpr int num_actions() { return flat ? 1 : K; }
+
+  void register_prior_inputs() {
+    using P = typename M::prior;
+    if constexpr (requires { typename P::flat; }) {
+      batch_.template add_input<typename P::flat::igf>();
+    } else {
+      batch_.template add_input<typename P::high::igf>();
+      if constexpr (requires { typename P::low; })
+        batch_.template add_input<typename P::low::igf>();
+    }
+  }
+
+  // --- acting -------------------------------------------------------------------------------
+
+  /// The action at the last step of `ep` (batch 1, tape-free); log mu of the stored (clipped)
+  /// action into *log_mu when given.
+  Action act(const data::Episode<E>& ep, bool deterministic, Rng& rng, Real* log_mu) {
+    const std::size_t t = ep.actions.size();
+    constexpr auto hs = igf::input_size_v<HighIgf, E>;
+    xh1_.resize(1, static_cast<Index>(hs));
+    igf::Input<HighIgf, E>::write(t, ep.observations, ep.actions, ep.task,
+                                  std::span<Real>(xh1_.data(), hs));
+    std::array<Real, E::action_dim> u{};
+    const Tanh& dist = distribution();
+    const MatrixR* logits = nullptr;
+    const MatrixR* heads = nullptr;
+    if constexpr (flat) {
+      heads = &pi_flat_.forward(xh1_, flat_ws_);
+      for (Index j = 0; j < d; ++j) {
+        const Real mean = (*heads)(0, j);
+        const Real sigma = std::exp(dist.clip_log_std((*heads)(0, d + j)));
+        u[std::size_t(j)] = deterministic ? mean : mean + sigma * static_cast<Real>(rng.normal());
+      }
+    } else {
+      constexpr auto ls = igf::input_size_v<LowIgf, E>;
+      xl1_.resize(1, static_cast<Index>(ls));
+      igf::Input<LowIgf, E>::write(t, ep.observations, ep.actions, ep.task,
+                                   std::span<Real>(xl1_.data(), ls));
+      logits = &pi_.high().forward(xh1_, act_ws_.high);
+      heads = &pi_.low().forward(xl1_, act_ws_.low);
+      const Index z = deterministic ? Categorical<K>::mode(*logits, 0)
+                                    : Categorical<K>::sample(*logits, 0, rng);
+      sample_component(dist, *heads, 0, z, deterministic, rng, std::span<Real>(u));
+    }
+    const Action a = ActionMap<E>::to_env(std::span<const Real>(u));
+    if (log_mu) {
+      // The density of the action as stored (clipped before atanh), so that the ratio pi / mu
+      // of an update compares the same value.
+      std::array<Real, E::action_dim> uc{};
+      ActionMap<E>::target(a, config_.action_clip, std::span<Real>(uc));
+      if constexpr (flat) {
+        Real lp = 0;
+        const Real half_log_2pi = static_cast<Real>(0.5 * std::log(2 * std::numbers::pi));
+        for (Index j = 0; j < d; ++j) {
+          const Real lsd = dist.clip_log_std((*heads)(0, d + j));
+          const Real e = (uc[std::size_t(j)] - (*heads)(0, j)) * std::exp(-lsd);
+          lp +=
+              Real(-0.5) * e * e - lsd - half_log_2pi - dist::detail::log_dtanh(uc[std::size_t(j)]);
+        }
+        *log_mu = lp;
+      } else {
+        *log_mu =
+            mixture_log_prob_packed_row<Real>(dist, *logits, *heads, 0, std::span<const Real>(uc));
+      }
+    }
+    return a;
+  }
+
+  // --- the update's pieces ------------------------------------------------------------------
+
+  void gather_episodes() {
+    const std::size_t B = sample_.size();
+    const Index T = static_cast<Index>(horizon_);
+    length_.resize(B);
+    terminated_.resize(Index(B));
+    reward_.setZero(Index(B), T);
+    log_mu_.setZero(Index(B), T);
+    for (std::size_t b = 0; b < B; ++b) {
+      const auto& ep = replay_[sample_[b]];
+      length_[b] = static_cast<Index>(ep.length());
+      terminated_(Index(b)) = ep.terminated;
+      for (std::size_t t = 0; t < ep.length(); ++t) {
+        reward_(Index(b), Index(t)) = ep.rewards[t];
+        log_mu_(Index(b), Index(t)) = ep.log_mu[t];
+      }
+    }
+  }
+
+  Forward policy_forward() {
+    Forward f;
+    if constexpr (flat) {
+      f.heads = pi_flat_.forward(tape_, batch_.template input<HighIgf>());
+    } else {
+      f.logits = pi_.high().forward(tape_, batch_.template input<HighIgf>());
+      weights_ = ad::eval::softmax_rows(f.logits.value());
+      if constexpr (reuse_low) {
+        low_heads_ = pi_.low().forward(batch_.template input<LowIgf>(), low_ws_);  // frozen
+      } else {
+        f.heads = pi_.low().forward(tape_, batch_.template input<LowIgf>());
+      }
+    }
+    return f;
+  }
+
+  const Tanh& distribution() const {
+    if constexpr (flat) {
+      return pi_flat_.distribution();
+    } else {
+      return pi_.distribution();
+    }
+  }
+
+  /// The pre-squash mean and log-std of action component (z, j) at row i.
+  std::pair<Real, Real> head(const Forward& f, Index i, Index z, Index j) const {
+    if constexpr (!flat && reuse_low) {
+      const Index w = K * d;
+      return {low_heads_(i, z * d + j), low_heads_(i, w + z * d + j)};
+    } else {
+      return {f.heads.mean.value()(i, z * d + j), f.heads.log_std.value()(i, z * d + j)};
+    }
+  }
+
+  /// One action per latent and row: u_z = mu_z + sigma_z eps_z, a_z = tanh(u_z) (n x d each).
+  void sample_latent_actions(const Forward& f) {
+    const Index n = batch_.rows();
+    const Tanh& dist = distribution();
+    const std::size_t na = static_cast<std::size_t>(num_actions());
+    eps_.resize(na);
+    uz_.resize(na);
+    az_.resize(na);
+    for (std::size_t zi = 0; zi < na; ++zi) {
+      const Index z = static_cast<Index>(zi);
+      eps_[zi].resize(n, d);
+      uz_[zi].resize(n, d);
+      for (Index i = 0; i < n; ++i)
+        for (Index j = 0; j < d; ++j) {
+          const Real e = static_cast<Real>(rng_.normal());
+          const auto [mu, ls] = head(f, i, z, j);
+          eps_[zi](i, j) = e;
+          uz_[zi](i, j) = mu + std::exp(dist.clip_log_std(ls)) * e;
+        }
+      az_[zi] = uz_[zi].array().tanh().matrix();
+    }
+  }
+
+  /// log pi(a_t|x_t) - log mu(a_t|x_t) at the executed actions (B x T).
+  void log_ratio(const Forward& f) {
+    const Index B = Index(sample_.size()), T = Index(horizon_), S = T + 1;
+    const MatrixR& u = batch_.targets();
+    const Tanh& dist = distribution();
+    ratio_.setZero(B, T);
+    for (Index b = 0; b < B; ++b)
+      for (Index t = 0; t < length_[std::size_t(b)]; ++t) {
+        const Index row = b * S + t;
+        Real lp = 0;
+        if constexpr (flat) {
+          lp = dist.log_prob_row(f.heads.mean.value(), f.heads.log_std.value(), u, row);
+        } else if constexpr (reuse_low) {
+          lp = mixture_log_prob_packed_row<Real>(
+              dist, f.logits.value(), low_heads_, row,
+              std::span<const Real>(u.row(row).data(), std::size_t(d)));
+        } else {
+          packed_.resize(1, 2 * K * d);
+          packed_.leftCols(K * d) = f.heads.mean.value().row(row);
+          packed_.rightCols(K * d) = f.heads.log_std.value().row(row);
+          logit_row_ = f.logits.value().row(row);
+          lp = mixture_log_prob_packed_row<Real>(
+              dist, logit_row_, packed_, 0,
+              std::span<const Real>(u.row(row).data(), std::size_t(d)));
+        }
+        ratio_(b, t) = lp - log_mu_(b, t);
+      }
+  }
+
+  void retrace_targets() {
+    const Index B = Index(sample_.size()), T = Index(horizon_), S = T + 1;
+    const Eigen::Map<const MatrixR> q1(q1_.data(), B, S), q2(q2_.data(), B, S);
+    in1_.reward = reward_;
+    in1_.q = q1.leftCols(T);
+    in1_.value = Eigen::Map<const MatrixR>(value1_.data(), B, S);
+    in1_.log_ratio = ratio_;
+    in1_.length = length_;
+    in1_.terminated = std::span<const bool>(terminated_.data(), std::size_t(terminated_.size()));
+    in2_.reward = reward_;
+    in2_.q = q2.leftCols(T);
+    in2_.value = Eigen::Map<const MatrixR>(value2_.data(), B, S);
+    in2_.log_ratio = ratio_;
+    in2_.length = in1_.length;
+    in2_.terminated = in1_.terminated;
+    algo::double_retrace_targets(in1_, in2_, config_.gamma, config_.retrace_lambda, targets_,
+                                 scratch_, traces_);
+    y_.setZero(B * S, 1);
+    Eigen::Map<MatrixR>(y_.data(), B, S).leftCols(T) = targets_;
+    double csum = 0, ysum = 0, steps = 0;
+    for (Index b = 0; b < B; ++b)
+      for (Index t = 0; t < length_[std::size_t(b)]; ++t) {
+        csum += config_.retrace_lambda > 0 ? traces_(b, t) / config_.retrace_lambda : 0;
+        ysum += targets_(b, t);
+        ++steps;
+      }
+    losses_.ratio_mean = csum / steps;
+    losses_.target_mean = ysum / steps;
+  }
+
+  /// The prior's tape-free latent logits (latent-level prior).
+  const MatrixR& prior_logits() {
+    using P = typename M::prior;
+    return prior_.high().forward(batch_.template input<typename P::high::igf>(), prior_ws_);
+  }
+
+  void policy_step(const Forward& f, const MatrixR& x, const MatrixR& valid) {
+    auto& t = tape_;
+    ad::Var<Real> loss;
+    if constexpr (level == KlLevel::z) {
+      // Q at each latent's (frozen) action: values only, the gradient flows through pi^H(z|x).
+      critic_->latent_q(false, x, std::span<const MatrixR>(az_), lq_);
+      qz_ = lq_[0].cwiseMin(lq_[1]);
+      const auto q = ad::softmax_rows(f.logits);
+      const auto logq = ad::log_softmax_rows(f.logits);
+      const auto expected_q = ad::masked_mean(ad::row_sum(q * policy_detail::view(t, qz_)), valid);
+      const auto kl_u = ad::masked_mean(ad::row_sum(q * logq), valid) + std::log(Real(K));
+      double w_u = config_.beta_u;
+      loss = -expected_q;
+      if constexpr (has_prior) {
+        const auto kl0 = ad::masked_mean(
+            Categorical<K>::kl(f.logits, policy_detail::view(t, prior_logits())), valid);
+        loss = loss + kl0 * Real(config_.beta_0);
+        losses_.kl_prior = kl0.value()(0, 0);
+      } else {
+        w_u += config_.beta_0;
+      }
+      loss = loss + kl_u * Real(w_u);
+      losses_.q_mean = expected_q.value()(0, 0);
+      losses_.kl_uniform = kl_u.value()(0, 0);
+    } else {
+      // Action level: reparameterised a_z, exact mixture densities.
+      const Real alpha = Real(this->alpha());
+      const Tanh& dist = distribution();
+      std::vector<ad::Var<Real>> terms, logps, qs, logp0s;
+      [[maybe_unused]] ad::Var<Real> l0, h0m, h0s;
+      if constexpr (has_prior) prior_forward(l0, h0m, h0s);
+      const auto xin = t.constant(x);
+      for (int zi = 0; zi < num_actions(); ++zi) {
+        const std::size_t z = static_cast<std::size_t>(zi);
+        ad::Var<Real> u;
+        if constexpr (flat) {
+          u = f.heads.mean +
+              ad::exp(dist.clip_log_std(f.heads.log_std)) * policy_detail::view(t, eps_[z]);
+        } else {
+          u = ad::slice_cols(f.heads.mean, Index(z) * d, d) +
+              ad::exp(dist.clip_log_std(ad::slice_cols(f.heads.log_std, Index(z) * d, d))) *
+                  policy_detail::view(t, eps_[z]);
+        }
+        const auto a = ad::tanh(u);
+        const auto qv = critic_->q_fixed(t, ad::concat_cols({xin, a}));
+        const auto qmin = ad::minimum(qv[0], qv[1]);
+        ad::Var<Real> logp;
+        if constexpr (flat) {
+          logp = dist.log_prob(f.heads.mean, f.heads.log_std, u);
+        } else {
+          logp = mixture_log_prob(dist, f.logits, f.heads, u);
+        }
+        ad::Var<Real> term;
+        if constexpr (sac) {
+          term = qmin - logp * alpha;
+        } else {
+          const auto kl_u = logp + Real(double(d) * std::numbers::ln2);
+          term = qmin - kl_u * Real(config_.beta_u);
+          if constexpr (has_prior) {
+            const auto logp0 = prior_log_prob(l0, h0m, h0s, u);
+            term = term - (logp - logp0) * Real(config_.beta_0);
+            logp0s.push_back(logp0);
+          }
+        }
+        terms.push_back(term);
+        logps.push_back(logp);
+        qs.push_back(qmin);
+      }
+      ad::Var<Real> objective, mean_logp, mean_q, mean_logp0;
+      if constexpr (flat) {
+        objective = ad::masked_mean(terms[0], valid);
+        mean_logp = ad::masked_mean(logps[0], valid);
+        mean_q = ad::masked_mean(qs[0], valid);
+      } else {
+        const auto q = ad::softmax_rows(f.logits);
+        objective = ad::masked_mean(ad::row_sum(q * ad::concat_cols(terms)), valid);
+        const auto qd = policy_detail::view(t, weights_);
+        mean_logp = ad::masked_mean(ad::row_sum(qd * ad::concat_cols(logps)), valid);
+        mean_q = ad::masked_mean(ad::row_sum(qd * ad::concat_cols(qs)), valid);
+        if constexpr (has_prior)
+          mean_logp0 = ad::masked_mean(ad::row_sum(qd * ad::concat_cols(logp0s)), valid);
+      }
+      loss = -objective;
+      const double lp = mean_logp.value()(0, 0);
+      losses_.q_mean = mean_q.value()(0, 0);
+      losses_.kl_uniform = lp + double(d) * std::numbers::ln2;
+      if constexpr (has_prior) losses_.kl_prior = lp - mean_logp0.value()(0, 0);
+      if constexpr (sac) {
+        log_alpha_.grad(0, 0) = Real(-(lp + target_entropy_));
+        alpha_opt_.step(alpha_params_);
+        losses_.alpha = this->alpha();
+      }
+    }
+    t.backward(loss);
+    if (config_.grad_clip > 0) nn::clip_grad_norm(trainable_, config_.grad_clip);
+    pi_opt_.step(trainable_);
+  }
+
+  /// The action-level prior's outputs on the tape (its parameters are frozen: never stepped).
+  void prior_forward(ad::Var<Real>& l0, ad::Var<Real>& mean, ad::Var<Real>& log_std) {
+    using P = typename M::prior;
+    nn::zero_grad(prior_.all_parameters());
+    if constexpr (requires { typename P::flat; }) {
+      const auto h = prior_.net().forward(tape_, batch_.template input<typename P::flat::igf>());
+      mean = h.mean;
+      log_std = h.log_std;
+    } else {
+      auto& mix = prior_.mixture();
+      l0 = mix.high().forward(tape_, batch_.template input<typename P::high::igf>());
+      const auto h = mix.low().forward(tape_, batch_.template input<typename P::low::igf>());
+      mean = h.mean;
+      log_std = h.log_std;
+    }
+  }
+  ad::Var<Real> prior_log_prob(ad::Var<Real> l0, ad::Var<Real> mean, ad::Var<Real> log_std,
+                               ad::Var<Real> u) {
+    using P = typename M::prior;
+    if constexpr (requires { typename P::flat; }) {
+      (void)l0;
+      return prior_.net().distribution().log_prob(mean, log_std, u);
+    } else {
+      return mixture_log_prob<Real>(prior_.mixture().distribution(), l0, mean, log_std, u);
+    }
+  }
+
+  void push_return(double r) {
+    recent_[recent_next_ % recent_.size()] = r;
+    ++recent_next_;
+  }
+  double recent_return() const {
+    const std::size_t n = std::min(recent_next_, recent_.size());
+    if (n == 0) return NAN;
+    double s = 0;
+    for (std::size_t i = 0; i < n; ++i) s += recent_[i];
+    return s / double(n);
+  }
+
+  struct NoNet {
+    nn::ParameterList<Real> all_parameters() { return {}; }
+  };
+  // PriorNet needs a valid PriorSpec (named only then); NoNet stands in otherwise.
+  template <bool P, class = void>
+  struct prior_type {
+    using type = NoNet;
+  };
+  template <class V>
+  struct prior_type<true, V> {
+    using type = PriorNet<typename M::prior, E, K, Real>;
+  };
+  using PriorType = typename prior_type<has_prior>::type;
+
+  Stage2Config config_;
+  typename E::Task task_;
+  std::size_t horizon_;
+  Rng rng_, collect_rng_;
+  data::EpisodeReplay<E> replay_;
+  data::Batch<E> batch_;
+  Hier pi_;
+  FlatPi pi_flat_;
+  PriorType prior_;
+  std::optional<algo::DoubleCritic<Real>> critic_;
+  nn::ParameterList<Real> trainable_;
+  nn::Adam<Real> pi_opt_, alpha_opt_;
+  nn::Parameter<Real> log_alpha_;
+  nn::ParameterList<Real> alpha_params_;
+  double target_entropy_ = 0;
+  data::Episode<E> episode_, eval_episode_;
+  std::vector<std::size_t> sample_;
+  ad::Tape<Real> tape_;
+  typename Hier::Workspace act_ws_;
+  typename FlatPi::Workspace flat_ws_;
+  typename Hier::Low::Workspace low_ws_;
+  template <class N>
+  static auto prior_workspace() {
+    if constexpr (requires { typename N::High::Workspace; }) {
+      return typename N::High::Workspace{};
+    } else {
+      return 0;
+    }
+  }
+  decltype(prior_workspace<PriorType>()) prior_ws_;
+  MatrixR xh1_, xl1_, weights_, low_heads_, exec_a_, xa_, q1_, q2_, value1_, value2_;
+  MatrixR reward_, log_mu_, ratio_, targets_, scratch_, traces_, y_, qz_, qcol_, packed_,
+      logit_row_;
+  std::vector<MatrixR> eps_, uz_, az_;
+  std::array<MatrixR, 2> lq_;
+  std::vector<Index> length_;
+  Eigen::Matrix<bool, Eigen::Dynamic, 1> terminated_;  // contiguous bools for the span
+  algo::RetraceInputs<Real> in1_, in2_;
+  Stage2Losses losses_;
+  std::array<double, 20> recent_{};
+  std::size_t recent_next_ = 0;
+  std::int64_t env_steps_ = 0, updates_ = 0, episodes_ = 0;
+  double train_seconds_ = 0;
+  std::vector<std::pair<std::int64_t, double>> curve_;
+};
+
+}  // namespace apes

@@ -1,0 +1,118 @@
+// `apes run` and `apes transfer` on the smoke preset: the files they write and their answers to
+// bad input (exit code 2, a message naming the problem, nothing written).
+#include <catch2/catch.hpp>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "../support/run_cli.hpp"
+
+#ifdef APES_CLI
+namespace {
+using apes::test::read_json;
+using apes::test::scratch;
+apes::test::Run cli(const std::string& args) { return apes::test::run_apes(APES_CLI, args); }
+bool has(const std::string& s, const std::string& what) {
+  return s.find(what) != std::string::npos;
+}
+
+/// One smoke stage-1 run shared by the tests below.
+const std::filesystem::path& bc_run() {
+  static const std::filesystem::path dir = [] {
+    auto d = scratch("transfer-bc");
+    const auto r = cli("bc --preset smoke --seed 2 --out '" + d.string() + "'");
+    REQUIRE(r.code == 0);
+    return d;
+  }();
+  return dir;
+}
+}  // namespace
+
+TEST_CASE("apes run does both stages and prints APES beside a baseline and the paper") {
+  const auto dir = scratch("run-smoke");
+  const auto r =
+      cli("run --task sparse-2 --method apes --method rec-sac --preset smoke --seed 1 "
+          "--out '" +
+          dir.string() + "'");
+  INFO(r.out);
+  REQUIRE(r.code == 0);
+  CHECK(has(r.out, "paper (7 seeds)"));
+  CHECK(has(r.out, "0.92"));  // APES's sparse-2 number in Table 2
+  CHECK(std::filesystem::exists(dir / "bc" / "checkpoint" / "pi_l.params"));
+  for (const char* m : {"apes", "rec-sac"}) {
+    const auto res = read_json(dir / m / "result.json");
+    for (const char* key : {"method", "env", "task", "seed", "preset", "env_steps", "wall_seconds",
+                            "return_mean", "return_std", "curve", "eval_episodes"})
+      CHECK(res.contains(key));
+    CHECK(res.at("method") == m);
+    CHECK(res.at("seed") == 1);
+    CHECK(res.at("env_steps").get<int>() >= 600);
+    CHECK(!res.at("curve").empty());
+    CHECK(res.at("curve")[0].size() == 2);
+    std::ifstream csv(dir / m / "metrics.csv");
+    std::string header, line;
+    std::getline(csv, header);
+    CHECK(has(header, "env_steps,updates"));
+    int rows = 0;
+    while (std::getline(csv, line)) ++rows;
+    CHECK(rows >= 6);  // log_every 100 over 600 steps
+    CHECK(std::filesystem::exists(dir / m / "config.json"));
+    CHECK(std::filesystem::exists(dir / m / "checkpoint" / "critic.params"));
+  }
+  CHECK(std::filesystem::exists(dir / "apes" / "checkpoint" / "pi_h.params"));
+  CHECK(std::filesystem::exists(dir / "rec-sac" / "checkpoint" / "pi.params"));
+  // A second run reuses the finished stage 1 and reproduces the same numbers.
+  const auto r2 =
+      cli("run --task sparse-2 --method apes --preset smoke --seed 1 --out '" + dir.string() + "'");
+  REQUIRE(r2.code == 0);
+  CHECK(has(r2.out, "reusing the finished run"));
+  std::filesystem::remove_all(dir);
+}
+
+TEST_CASE("apes transfer gives the same result twice for a seed") {
+  const auto a = scratch("transfer-a"), b = scratch("transfer-b");
+  const std::string args =
+      "transfer --task semi-sparse-4 --method apes-h1 --preset smoke "
+      "--seed 3 --from '" +
+      bc_run().string() + "' --out ";
+  REQUIRE(cli(args + "'" + a.string() + "'").code == 0);
+  REQUIRE(cli(args + "'" + b.string() + "'").code == 0);
+  auto ra = read_json(a / "result.json"), rb = read_json(b / "result.json");
+  CHECK(ra.at("return_mean") == rb.at("return_mean"));
+  CHECK(ra.at("curve") == rb.at("curve"));
+  std::filesystem::remove_all(a);
+  std::filesystem::remove_all(b);
+}
+
+TEST_CASE("apes transfer answers bad input with exit code 2 and writes nothing") {
+  const auto dir = scratch("transfer-bad");
+  const std::string out = " --out '" + dir.string() + "'";
+  const std::string from = " --from '" + bc_run().string() + "'";
+  struct Case {
+    std::string args, message;
+  };
+  const Case cases[] = {
+      {"transfer --method apes-h7 --preset smoke" + from, "valid methods"},
+      {"transfer --method apes --preset smoke", "--from"},
+      {"transfer --method apes --preset smoke --from /nonexistent/bc", "no such stage-1 run"},
+      {"transfer --method apes --preset smoke --from /tmp", "is not a finished stage-1 run"},
+      {"transfer --task sparse-3 --method apes --preset smoke" + from, "valid tasks"},
+      {"transfer --env pendulum --method rec-sac --preset smoke", "corridor"},
+      {"transfer --method apes --preset smoke --set q_lrr=1" + from, "q_lrr"},
+      {"transfer --method apes --preset smoke --set retrace_lambda=2" + from, "retrace_lambda"},
+      {"transfer --method apes --preset fast" + from, "valid presets"},
+  };
+  for (const auto& c : cases) {
+    const auto r = cli(c.args + out);
+    INFO(c.args << "\n" << r.out);
+    CHECK(r.code == 2);
+    CHECK(has(r.out, c.message));
+    CHECK(!std::filesystem::exists(dir / "result.json"));
+  }
+  // A method without a prior needs no stage-1 run.
+  const auto r = cli("transfer --method rec-sac --preset smoke" + out);
+  CHECK(r.code == 0);
+  std::filesystem::remove_all(dir);
+}
+#endif

@@ -1,0 +1,166 @@
+// Stage 2 trainer: every one of the ten methods runs on the smoke preset from a smoke stage-1
+// checkpoint; the behaviour density, the batch layout and the exact mixture row density.
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <filesystem>
+#include <iostream>
+#include <type_traits>
+
+#include "apes/algo.hpp"
+#include "apes/env/corridor_maze.hpp"
+#include "apes/methods.hpp"
+
+namespace {
+using E = apes::CorridorMaze<>;
+using Stage1Trainer = apes::methods::trainer_for<apes::Stage1, E, apes::methods::Policy,
+                                                 apes::methods::Stage1Priors>::type;
+
+/// A smoke stage-1 run, trained once and shared by the tests of this file.
+const apes::Stage1Modules& stage1() {
+  static const apes::Stage1Modules modules = [] {
+    apes::Stage1Config c = apes::stage1_preset("smoke");
+    c.seed = 3;
+    Stage1Trainer t(c);
+    t.train();
+    const auto dir = std::filesystem::temp_directory_path() / "apes-test-stage2-bc";
+    std::filesystem::remove_all(dir);
+    t.save_checkpoint(dir);
+    return apes::Stage1Modules::of(c, dir);
+  }();
+  return modules;
+}
+
+template <class M>
+void smoke_run(const std::string& task) {
+  apes::Stage2Config c = apes::stage2_preset("smoke", task);
+  c.seed = 1;
+  apes::methods::Transfer<E, M> t(c, E::transfer_task(task), &stage1());
+  // The first update after collecting with an unchanged policy: pi = mu, every trace is lambda.
+  while (t.env_steps() < c.warmup_steps) t.collect_episode([] {});
+  const apes::Stage2Losses first = t.update();
+  INFO(M::name << " on " << task);
+  CHECK(first.ratio_mean == Approx(1.0).margin(1e-3));
+  CHECK(std::isfinite(first.critic));
+  t.train();
+  const apes::Stage2Result r = t.result();
+  CHECK(r.env_steps >= c.env_steps);
+  CHECK(r.updates == c.total_updates() + 1);  // the manual update above
+  CHECK(r.eval_episodes == c.eval_episodes);
+  CHECK(std::isfinite(r.return_mean));
+  CHECK(r.return_mean >= 0);
+  CHECK(!r.curve.empty());
+  const apes::Stage2Losses& l = t.update();
+  CHECK(std::isfinite(l.critic));
+  CHECK(std::isfinite(l.q_mean));
+  CHECK(std::isfinite(l.kl_uniform));
+  if constexpr (apes::methods::has_prior_v<M>) {
+    CHECK(std::isfinite(l.kl_prior));
+    if constexpr (M::kl_level == apes::KlLevel::z) CHECK(l.kl_prior >= -1e-5);
+  }
+  std::cout << M::name << " " << task << ": return " << r.return_mean << " over " << r.eval_episodes
+            << ", critic " << l.critic << ", kl_prior " << l.kl_prior << ", kl_u " << l.kl_uniform
+            << ", alpha " << l.alpha << "\n";
+}
+
+template <class... M>
+void smoke_all(apes::methods::List<M...>, const std::string& task) {
+  (smoke_run<M>(task), ...);
+}
+
+}  // namespace
+
+TEST_CASE("every method of the paper runs stage 2 on the smoke preset") {
+  smoke_all(apes::methods::All{}, "sparse-2");
+}
+
+TEST_CASE("stage 2 smoke runs on semi-sparse-4 for a latent and an action-level method") {
+  smoke_run<apes::methods::Apes>("semi-sparse-4");
+  smoke_run<apes::methods::ApesH1KlA>("semi-sparse-4");
+  smoke_run<apes::methods::RecSac>("semi-sparse-4");
+}
+
+TEST_CASE("a method that reuses stage-1 modules needs the stage-1 run") {
+  apes::Stage2Config c = apes::stage2_preset("smoke", "sparse-2");
+  using T = apes::methods::Transfer<E, apes::methods::Apes>;
+  CHECK_THROWS_WITH(T(c, E::transfer_task("sparse-2"), nullptr),
+                    Catch::Contains("reuses stage-1 modules"));
+  using R = apes::methods::Transfer<E, apes::methods::RecSac>;
+  CHECK_NOTHROW(R(c, E::transfer_task("sparse-2"), nullptr));
+}
+
+TEST_CASE("a stage-1 checkpoint with other module sizes is rejected with the file named") {
+  apes::Stage1Modules wrong = stage1();
+  wrong.low_hidden = {64, 64};
+  apes::Stage2Config c = apes::stage2_preset("smoke", "sparse-2");
+  using T = apes::methods::Transfer<E, apes::methods::ApesH1>;
+  CHECK_THROWS_WITH(T(c, E::transfer_task("sparse-2"), &wrong), Catch::Contains("pi_l.params"));
+}
+
+TEST_CASE("the same seed gives the same stage-2 run, another seed another") {
+  auto run = [](std::uint64_t seed) {
+    apes::Stage2Config c = apes::stage2_preset("smoke", "semi-sparse-4");
+    c.seed = seed;
+    apes::methods::Transfer<E, apes::methods::ApesH1> t(c, E::transfer_task("semi-sparse-4"),
+                                                        &stage1());
+    t.train();
+    const auto r = t.result();
+    return std::pair{r.return_mean, t.update().critic};
+  };
+  const auto a = run(4), b = run(4), other = run(5);
+  CHECK(a.first == b.first);
+  CHECK(a.second == b.second);
+  CHECK(a.second != other.second);
+}
+
+TEST_CASE("a batch with final rows holds x_L after each episode") {
+  apes::data::EpisodeReplay<E> replay(4);
+  apes::data::Episode<E> ep;
+  E env;
+  env.set_task(E::transfer_task("sparse-2"));
+  apes::Rng rng(1);
+  ep.observations.push_back(env.reset(rng));
+  for (int t = 0; t < 3; ++t) {
+    const auto a = env.expert_action(rng);
+    const auto s = env.step(a);
+    ep.actions.push_back(a);
+    ep.targets.push_back(a);
+    ep.rewards.push_back(s.reward);
+    ep.log_mu.push_back(0);
+    ep.observations.push_back(s.observation);
+  }
+  replay.add(ep);
+  apes::data::Batch<E> batch(5, 0.999, true);
+  batch.add_input<apes::igf::State>();
+  const std::size_t idx[] = {0, 0};
+  batch.assemble(replay, idx);
+  REQUIRE(batch.rows() == 12);
+  REQUIRE(batch.stride() == 6);
+  for (int b = 0; b < 2; ++b)
+    for (int t = 0; t < 6; ++t) {
+      CHECK(batch.valid()(b * 6 + t, 0) == (t < 3 ? 1 : 0));
+      CHECK(batch.state_valid()(b * 6 + t, 0) == (t <= 3 ? 1 : 0));
+    }
+  const auto& s = batch.input<apes::igf::State>();
+  for (int j = 0; j < 5; ++j) CHECK(s(3, j) == ep.observations[3][std::size_t(j)]);
+  apes::data::Batch<E> plain(5);
+  CHECK_THROWS(plain.state_valid());
+  apes::data::Episode<E> bad = ep;
+  bad.rewards.pop_back();
+  CHECK_THROWS_WITH(replay.add(bad), Catch::Contains("rewards"));
+}
+
+TEST_CASE("the row-wise mixture density equals the batched one") {
+  apes::Rng rng(7);
+  const apes::Index n = 5, K = 4, d = 2;
+  apes::MatrixR logits(n, K), heads(n, 2 * K * d), u(n, d);
+  for (apes::Index i = 0; i < logits.size(); ++i) logits.data()[i] = apes::Real(rng.normal());
+  for (apes::Index i = 0; i < heads.size(); ++i) heads.data()[i] = apes::Real(rng.normal());
+  for (apes::Index i = 0; i < u.size(); ++i) u.data()[i] = apes::Real(rng.normal());
+  const apes::Tanh dist{-5, 2};
+  const apes::MatrixR batched = apes::mixture_log_prob_packed(dist, logits, heads, u);
+  for (apes::Index i = 0; i < n; ++i) {
+    const apes::Real row = apes::mixture_log_prob_packed_row<apes::Real>(
+        dist, logits, heads, i, std::span<const apes::Real>(u.row(i).data(), std::size_t(d)));
+    CHECK(row == Approx(batched(i, 0)).epsilon(1e-5));
+  }
+}

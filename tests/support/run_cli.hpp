@@ -1,0 +1,49 @@
+// Test support: run the built `apes` executable (its path is the APES_CLI compile definition of
+// the test executable) and read the files it writes.
+#pragma once
+
+#include <sys/wait.h>
+
+#include <array>
+#include <catch2/catch.hpp>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <string>
+
+namespace apes::test {
+
+struct Run {
+  int code = -1;
+  std::string out;
+};
+
+/// Runs `apes <args>` with one OpenMP thread; `streams` is appended to the shell command
+/// (e.g. "2>&1", "2>/dev/null").
+inline Run run_apes(const char* exe, const std::string& args, const std::string& streams = "2>&1") {
+  const std::string cmd = std::string("OMP_NUM_THREADS=1 '") + exe + "' " + args + " " + streams;
+  Run r;
+  FILE* p = popen(cmd.c_str(), "r");
+  REQUIRE(p != nullptr);
+  std::array<char, 4096> buf{};
+  std::size_t n = 0;
+  while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) r.out.append(buf.data(), n);
+  const int status = pclose(p);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+inline nlohmann::json read_json(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  return nlohmann::json::parse(in);
+}
+
+/// A fresh, empty scratch directory under the temporary directory.
+inline std::filesystem::path scratch(const std::string& name) {
+  auto p = std::filesystem::temp_directory_path() / ("apes-test-" + name);
+  std::filesystem::remove_all(p);
+  return p;
+}
+
+}  // namespace apes::test
