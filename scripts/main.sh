@@ -1,15 +1,16 @@
 #!/usr/bin/env bash
 # The main job: installs what is missing, builds the `apes` command and runs the embedded default
-# experiment — APES stage 1 on CorridorMaze with the quick preset: one hierarchical policy clones
-# the expert with DAgger while all seven priors (APES and its ablations) distil it. It shows
-# progress while it trains and ends with the result table (KL per prior, mask entropy, the
-# cloned policy's return). Results land in runs/main/ (config.json, result.json,
-# attention.json, checkpoint/).
-# Usage: scripts/main.sh [extra `apes bc` options, e.g. --seed 3 or --preset paper]
+# experiment, APES end to end on CorridorMaze with the quick preset: stage 1 clones the expert
+# with DAgger while all seven priors distil it (runs/main/bc/), then stage 2 transfers to the
+# sparse-2 task with APES and with RecSAC, the baseline without priors or hierarchy
+# (runs/main/apes/, runs/main/rec-sac/). Both stages show progress; the run ends with a table of
+# both methods' returns beside the paper's Table 2.
+# Usage: scripts/main.sh [extra `apes run` options, e.g. --seed 3 or --task semi-sparse-4]
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="$root/build"
 bash "$root/scripts/install-deps.sh"
 cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build "$build" -j "$(nproc)" --target apes_cli
-exec "$build/bin/apes" bc --env corridor --preset quick --seed 0 --out "$root/runs/main" "$@"
+exec "$build/bin/apes" run --env corridor --task sparse-2 --method apes --method rec-sac \
+  --preset quick --seed 0 --out "$root/runs/main" "$@"
