@@ -33,6 +33,7 @@ struct TransferOptions {
   std::string out;
   std::string config;
   std::vector<std::string> overrides;
+  bool pretrained_high_level = false;  // Table 5: pi^H starts from stage 1's
   bool quiet_table = false;  // `apes run` prints one table for all methods
 };
 

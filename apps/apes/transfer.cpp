@@ -116,12 +116,17 @@ class Metrics {
 
 template <class M>
 nlohmann::json transfer(const TransferOptions& o) {
-  constexpr bool needs_stage1 = methods::needs_stage1_v<M>;
-  const io::Stage2ConfigFile cfg = make_config(o, needs_stage1);
+  io::Stage2ConfigFile cfg = make_config(o, methods::needs_stage1_v<M>);
+  if (o.pretrained_high_level) cfg.pretrained_high_level = true;
+  if (cfg.pretrained_high_level && M::flat_policy)
+    throw UsageError("--pretrained-high-level: method " + o.method +
+                     " has a flat policy, no high level to take from stage 1");
+  const bool needs_stage1 = methods::needs_stage1_v<M> || cfg.pretrained_high_level;
   Stage1Modules modules;
-  if constexpr (needs_stage1) {
+  if (needs_stage1) {
     if (o.from.empty())
       throw UsageError("method " + o.method +
+                       (cfg.pretrained_high_level ? " with --pretrained-high-level" : "") +
                        " reuses stage-1 modules: give the stage-1 run with --from BCDIR");
     modules = stage1_modules(o.from);
   }
@@ -159,6 +164,7 @@ nlohmann::json transfer(const TransferOptions& o) {
   result["seed"] = cfg.seed;
   result["preset"] = cfg.preset;
   result["from"] = needs_stage1 ? o.from : std::string();
+  result["pretrained_high_level"] = cfg.pretrained_high_level;
   result["env_steps"] = r.env_steps;
   result["updates"] = r.updates;
   result["episodes"] = r.episodes;
@@ -207,6 +213,8 @@ void setup_transfer(CLI::App& app, Outcome& outcome) {
   cmd->add_option("--seed", opt->seed, "Seed of every random number (overrides the config's)")
       ->each([opt](const std::string&) { opt->seed_given = true; });
   cmd->add_option("--out", opt->out, "Output directory")->required();
+  cmd->add_flag("--pretrained-high-level", opt->pretrained_high_level,
+                "Start pi^H from the stage-1 run's pi^H and train it (Table 5, covariate shift)");
   cmd->add_option("--config", opt->config, "JSON file overlaid on the preset (strict keys)");
   cmd->add_option("--set", opt->overrides, "Override one key: --set q_lr=1e-4 (repeatable)");
   cmd->footer(

@@ -102,6 +102,8 @@ TEST_CASE("apes transfer answers bad input with exit code 2 and writes nothing")
       {"transfer --method apes --preset smoke --set q_lrr=1" + from, "q_lrr"},
       {"transfer --method apes --preset smoke --set retrace_lambda=2" + from, "retrace_lambda"},
       {"transfer --method apes --preset fast" + from, "valid presets"},
+      {"transfer --method rec-sac --preset smoke --pretrained-high-level" + from, "flat policy"},
+      {"transfer --method hier-rec-sac --preset smoke --pretrained-high-level", "--from"},
   };
   for (const auto& c : cases) {
     const auto r = cli(c.args + out);

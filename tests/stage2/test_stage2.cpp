@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 #include <iostream>
+#include <memory>
 #include <type_traits>
 
 #include "apes/algo.hpp"
@@ -163,4 +164,31 @@ TEST_CASE("the row-wise mixture density equals the batched one") {
         dist, logits, heads, i, std::span<const apes::Real>(u.row(i).data(), std::size_t(d)));
     CHECK(row == Approx(batched(i, 0)).epsilon(1e-5));
   }
+}
+
+TEST_CASE("pretrained_high_level starts pi^H from stage 1's and needs a hierarchical method") {
+  apes::Stage2Config c = apes::stage2_preset("smoke", "sparse-2");
+  c.pretrained_high_level = true;
+  apes::methods::Transfer<E, apes::methods::ApesH10> t(c, E::transfer_task("sparse-2"), &stage1());
+  // The same weights as the stage-1 checkpoint's pi_h.params: identical logits on random input.
+  apes::HighLevelNet<apes::HighLevel<apes::methods::Latent, apes::igf::Full<24>>, E> h(
+      [] {
+        apes::ModuleConfig m;
+        m.hidden.assign(stage1().high_hidden.begin(), stage1().high_hidden.end());
+        return m;
+      }(),
+      *std::make_unique<apes::Rng>(99), "pi_h");
+  apes::nn::load_parameters(stage1().checkpoint / "pi_h.params", h.all_parameters());
+  apes::Rng rng(5);
+  apes::MatrixR x(3, h.input_size);
+  for (apes::Index i = 0; i < x.size(); ++i) x.data()[i] = apes::Real(rng.uniform());
+  decltype(h)::Workspace ws, ws2;
+  const apes::MatrixR want = h.forward(x, ws);
+  const apes::MatrixR got = t.policy().high().forward(x, ws2);
+  CHECK((got - want).cwiseAbs().maxCoeff() < 1e-6);
+  using R = apes::methods::Transfer<E, apes::methods::RecSac>;
+  CHECK_THROWS_WITH(R(c, E::transfer_task("sparse-2"), &stage1()),
+                    Catch::Contains("no high level"));
+  using H = apes::methods::Transfer<E, apes::methods::HierRecSac>;
+  CHECK_THROWS_WITH(H(c, E::transfer_task("sparse-2"), nullptr), Catch::Contains("--from"));
 }

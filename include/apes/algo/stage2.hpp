@@ -82,6 +82,7 @@ concept Stage2Method = requires {
 /// and the module sizes of that run (its config.json).
 struct Stage1Modules {
   std::filesystem::path checkpoint;
+  std::vector<std::int64_t> high_hidden = {512, 512};
   std::vector<std::int64_t> low_hidden = {512, 512};
   std::vector<std::int64_t> prior_hidden = {512, 512};
   double low_log_std_min = -20, low_log_std_max = -3;
@@ -91,6 +92,7 @@ struct Stage1Modules {
   static Stage1Modules of(const Stage1Config& c, std::filesystem::path dir) {
     Stage1Modules m;
     m.checkpoint = std::move(dir);
+    m.high_hidden = c.high_hidden;
     m.low_hidden = c.low_hidden;
     m.prior_hidden = c.prior_hidden;
     m.low_log_std_min = c.low_log_std_min;
@@ -173,8 +175,17 @@ class Stage2 {
     if constexpr (has_prior || reuse_low)
       check(stage1 != nullptr, std::string("method ") + std::string(M::name) +
                                    " reuses stage-1 modules: give the stage-1 run (--from)");
+    if (config.pretrained_high_level) {
+      check(!flat, std::string("method ") + std::string(M::name) +
+                       " has no high level to take from stage 1 (pretrained_high_level)");
+      check(stage1 != nullptr,
+            "pretrained_high_level reuses stage 1's pi^H: give the stage-1 run (--from)");
+    }
     Rng init(config.seed, 12);
-    ModuleConfig high = module(config.high_hidden);
+    // Table 5's covariate-shift variant starts pi^H from stage 1's (and trains it); pi^H then
+    // has stage 1's sizes.
+    ModuleConfig high =
+        module(config.pretrained_high_level ? stage1->high_hidden : config.high_hidden);
     if constexpr (flat) {
       pi_flat_ = FlatPi(module(config.low_hidden, config.low_log_std_min, config.low_log_std_max),
                         init, "pi");
@@ -183,6 +194,8 @@ class Stage2 {
           reuse_low ? module(stage1->low_hidden, stage1->low_log_std_min, stage1->low_log_std_max)
                     : module(config.low_hidden, config.low_log_std_min, config.low_log_std_max);
       pi_ = Hier(high, low, init, "pi");
+      if (config.pretrained_high_level)
+        nn::load_parameters(stage1->checkpoint / "pi_h.params", pi_.high().all_parameters());
       if constexpr (reuse_low)
         nn::load_parameters(stage1->checkpoint / "pi_l.params", pi_.low().all_parameters());
     }

@@ -41,6 +41,7 @@ struct Stage2Config {
   std::vector<std::int64_t> critic_hidden = {512, 512};  // Q_1, Q_2 and their targets
   double low_log_std_min = -20;  // a new pi^L's log-std bounds (softlearning's [-20, 2])
   double low_log_std_max = 2;
+  bool pretrained_high_level = false;  // Table 5: start pi^H from stage 1's pi^H (and train it)
 
   // --- RL (table "Reinforcement Learning Setup") ----------------------------------------------
   double gamma = 0.99;                 // discount (softlearning's default)

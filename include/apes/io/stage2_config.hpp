@@ -41,6 +41,8 @@ struct Stage2ConfigFile : Stage2Config {
               positive{}),
         field("low_log_std_min", &C::low_log_std_min, "a new pi^L's log-std lower bound"),
         field("low_log_std_max", &C::low_log_std_max, "a new pi^L's log-std upper bound"),
+        field("pretrained_high_level", &C::pretrained_high_level,
+              "start pi^H from the stage-1 run's pi^H (Table 5, covariate shift)"),
         field("gamma", &C::gamma, "discount", in_range(0.0, 1.0)),
         field("retrace_lambda", &C::retrace_lambda, "Retrace lambda (paper 0.99)",
               in_range(0.0, 1.0)),
