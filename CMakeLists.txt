@@ -10,6 +10,7 @@ option(APES_BUILD_BENCHMARKS "Build the benchmarks (needs libbenchmark-dev)" ${P
 option(APES_WITH_STACK "Build the Bullet Stack domain (apes::stack)" ON)
 option(APES_USE_BLAS "Route Eigen's gemm to OpenBLAS (EIGEN_USE_BLAS)" OFF)
 option(APES_OPENMP "Let Eigen's gemm use both cores through OpenMP" ON)
+option(APES_SANITIZE "Build with -fsanitize=address,undefined (scripts/sanitize.sh)" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -52,6 +53,14 @@ target_compile_options(apes_build_flags INTERFACE -Wall -Wextra -Wpedantic
 if(APES_OPENMP)
   find_package(OpenMP REQUIRED)
   target_link_libraries(apes_build_flags INTERFACE OpenMP::OpenMP_CXX)
+endif()
+if(APES_SANITIZE)
+  # Any report aborts the program, so a test with a sanitizer report fails. -O1 (after the build
+  # type's -O3) halves the sanitized compile time; -g1 gives the reports their line numbers.
+  set(apes_sanitize_flags -fsanitize=address,undefined -fno-omit-frame-pointer
+      -fno-sanitize-recover=undefined)
+  target_compile_options(apes_build_flags INTERFACE ${apes_sanitize_flags} -O1 -g1)
+  target_link_options(apes_build_flags INTERFACE ${apes_sanitize_flags})
 endif()
 if(APES_USE_BLAS)
   find_package(BLAS REQUIRED)

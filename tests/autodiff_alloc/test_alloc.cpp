@@ -3,6 +3,8 @@
 // (malloc, calloc, realloc, posix_memalign, aligned_alloc, memalign; Eigen allocates through
 // malloc, libgomp too), forwarding to glibc's __libc_* functions and counting calls while a
 // flag is set. It lives in its own test folder so the replacement affects no other test.
+// Under AddressSanitizer every block must be ASan's: the C allocator stays ASan's and is counted
+// through ASan's allocation hook, and operator new takes its blocks from ASan's malloc.
 #include <atomic>
 #include <cerrno>
 #include <cstddef>
@@ -12,6 +14,12 @@
 #include <malloc.h>
 #include <Eigen/Core>  // declares the C allocator (mm_malloc.h) before the definitions below
 
+#if defined(__SANITIZE_ADDRESS__)
+// ASan's interface (sanitizer/allocator_interface.h, which GCC does not ship).
+extern "C" int __sanitizer_install_malloc_and_free_hooks(void (*)(const volatile void* block,
+                                                                  std::size_t size),
+                                                         void (*)(const volatile void* block));
+#else
 extern "C" {
 void* __libc_malloc(std::size_t);
 void* __libc_calloc(std::size_t, std::size_t);
@@ -19,6 +27,7 @@ void* __libc_realloc(void*, std::size_t);
 void* __libc_memalign(std::size_t, std::size_t);
 void __libc_free(void*);
 }
+#endif
 
 namespace {
 std::atomic<bool> g_counting{false};
@@ -28,18 +37,49 @@ std::atomic<long> g_mallocs{0};
 void count_malloc() {
   if (g_counting.load(std::memory_order_relaxed)) g_mallocs.fetch_add(1);
 }
+
+#if defined(__SANITIZE_ADDRESS__)
+thread_local bool t_in_new = false;  // the hook skips the blocks operator new asks malloc for
+void* new_block(std::size_t n) {
+  t_in_new = true;
+  void* p = std::malloc(n);
+  t_in_new = false;
+  return p;
+}
+void* new_block_aligned(std::size_t al, std::size_t n) {
+  void* p = nullptr;
+  t_in_new = true;
+  if (posix_memalign(&p, al, n) != 0) p = nullptr;
+  t_in_new = false;
+  return p;
+}
+void free_block(void* p) { std::free(p); }
+void malloc_hook(const volatile void*, std::size_t) {
+  if (!t_in_new) count_malloc();
+}
+void free_hook(const volatile void*) {}
+// Non-zero once installed; "the allocation counter sees ..." below fails otherwise.
+[[maybe_unused]] const int g_hooks_installed =
+    __sanitizer_install_malloc_and_free_hooks(&malloc_hook, &free_hook);
+#else
+void* new_block(std::size_t n) { return __libc_malloc(n); }
+void* new_block_aligned(std::size_t al, std::size_t n) { return __libc_memalign(al, n); }
+void free_block(void* p) { __libc_free(p); }
+#endif
+
 void* counted_new(std::size_t n) {
   if (g_counting.load(std::memory_order_relaxed)) g_news.fetch_add(1);
-  if (void* p = __libc_malloc(n ? n : 1)) return p;
+  if (void* p = new_block(n ? n : 1)) return p;
   throw std::bad_alloc();
 }
 void* counted_new_aligned(std::size_t n, std::align_val_t al) {
   if (g_counting.load(std::memory_order_relaxed)) g_news.fetch_add(1);
-  if (void* p = __libc_memalign(static_cast<std::size_t>(al), n ? n : 1)) return p;
+  if (void* p = new_block_aligned(static_cast<std::size_t>(al), n ? n : 1)) return p;
   throw std::bad_alloc();
 }
 }  // namespace
 
+#if !defined(__SANITIZE_ADDRESS__)
 extern "C" {
 void* malloc(std::size_t n) noexcept {
   count_malloc();
@@ -70,6 +110,7 @@ void* memalign(std::size_t al, std::size_t n) noexcept {
   return __libc_memalign(al, n);
 }
 }
+#endif
 
 void* operator new(std::size_t n) { return counted_new(n); }
 void* operator new[](std::size_t n) { return counted_new(n); }
@@ -89,14 +130,14 @@ void* operator new[](std::size_t n, const std::nothrow_t&) noexcept {
 }
 void* operator new(std::size_t n, std::align_val_t al) { return counted_new_aligned(n, al); }
 void* operator new[](std::size_t n, std::align_val_t al) { return counted_new_aligned(n, al); }
-void operator delete(void* p) noexcept { __libc_free(p); }
-void operator delete[](void* p) noexcept { __libc_free(p); }
-void operator delete(void* p, std::size_t) noexcept { __libc_free(p); }
-void operator delete[](void* p, std::size_t) noexcept { __libc_free(p); }
-void operator delete(void* p, std::align_val_t) noexcept { __libc_free(p); }
-void operator delete[](void* p, std::align_val_t) noexcept { __libc_free(p); }
-void operator delete(void* p, std::size_t, std::align_val_t) noexcept { __libc_free(p); }
-void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { __libc_free(p); }
+void operator delete(void* p) noexcept { free_block(p); }
+void operator delete[](void* p) noexcept { free_block(p); }
+void operator delete(void* p, std::size_t) noexcept { free_block(p); }
+void operator delete[](void* p, std::size_t) noexcept { free_block(p); }
+void operator delete(void* p, std::align_val_t) noexcept { free_block(p); }
+void operator delete[](void* p, std::align_val_t) noexcept { free_block(p); }
+void operator delete(void* p, std::size_t, std::align_val_t) noexcept { free_block(p); }
+void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { free_block(p); }
 
 #include <catch2/catch.hpp>
 #include <vector>

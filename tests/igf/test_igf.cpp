@@ -127,7 +127,7 @@ TEST_CASE("a uniform attention mask is the identity with the entropy of the unif
   CHECK(mask.entropy(tape).value()(0, 0) == Approx(std::log(6.0)));
 }
 
-TEST_CASE("mask weights lie in [0, 1] with the largest exactly 1 and follow softmax ratios") {
+TEST_CASE("mask weights lie between 0 and 1 with the largest exactly 1 and follow softmax ratios") {
   igf::Mask<double> mask(4);
   mask.parameter().value << 0.5, 3.0, -2.0, 1.0;
   const apes::Matrix<double> w = mask.weights();
