@@ -1,5 +1,7 @@
 // `apes run` and `apes transfer` on the smoke preset: the files they write and their answers to
 // bad input (exit code 2, a message naming the problem, nothing written).
+#include <unistd.h>
+
 #include <catch2/catch.hpp>
 #include <filesystem>
 #include <fstream>
@@ -20,7 +22,8 @@ bool has(const std::string& s, const std::string& what) {
 /// One smoke stage-1 run shared by the tests below.
 const std::filesystem::path& bc_run() {
   static const std::filesystem::path dir = [] {
-    auto d = scratch("transfer-bc");
+    // ctest runs each test case in its own process, at the same time: one directory per process.
+    auto d = scratch("transfer-bc-" + std::to_string(getpid()));
     const auto r = cli("bc --preset smoke --seed 2 --out '" + d.string() + "'");
     REQUIRE(r.code == 0);
     return d;

@@ -1,5 +1,7 @@
 // Stage 2 trainer: every one of the ten methods runs on the smoke preset from a smoke stage-1
 // checkpoint; the behaviour density, the batch layout and the exact mixture row density.
+#include <unistd.h>
+
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <filesystem>
@@ -23,7 +25,9 @@ const apes::Stage1Modules& stage1() {
     c.seed = 3;
     Stage1Trainer t(c);
     t.train();
-    const auto dir = std::filesystem::temp_directory_path() / "apes-test-stage2-bc";
+    // ctest runs each test case in its own process, at the same time: one directory per process.
+    const auto dir = std::filesystem::temp_directory_path() /
+                     ("apes-test-stage2-bc-" + std::to_string(getpid()));
     std::filesystem::remove_all(dir);
     t.save_checkpoint(dir);
     return apes::Stage1Modules::of(c, dir);
