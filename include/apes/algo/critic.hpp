@@ -97,16 +97,6 @@ class DoubleCritic {
     out = q[0]->cwiseMin(*q[1]);
   }
 
-  /// min(Q_1, Q_2) (n x 1) of the online networks into out, tape-free (the policy objective's
-  /// values when they need no gradient: a frozen low level's actions).
-  void online_min(const Matrix<S>& xa, Matrix<S>& out) {
-    check(xa.cols() == input_dim_ + action_dim_,
-          "DoubleCritic::online_min: xa has the wrong width");
-    const Matrix<S>& q1 = online_[0].forward(xa, ws_[0]);
-    const Matrix<S>& q2 = online_[1].forward(xa, ws_[1]);
-    out = q1.cwiseMin(q2);
-  }
-
   /// Q_1 and Q_2 (online or target networks, tape-free) at one input x (n x input_dim) and Z
   /// actions a_z (each n x action_dim): out[i] is n x Z with column z = Q_i(x, a_z). The first
   /// layer's input part is computed once for all z ([x, a] W_1 = x W_1x + a W_1a), which makes

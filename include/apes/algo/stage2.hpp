@@ -318,7 +318,6 @@ class Stage2 {
     }
     log_ratio(f);
     retrace_targets();
-    concat_into(xa_, x, exec_a_);
     losses_.critic = critic_->update(xa_, y_, valid);
 
     // --- policy ---------------------------------------------------------------------------
@@ -624,6 +623,7 @@ class Stage2 {
           eps_[zi](i, j) = e;
           uz_[zi](i, j) = mu + std::exp(dist.clip_log_std(ls)) * e;
         }
+      // Eigen's vectorised tanh, as the committed results were computed with.
       az_[zi] = uz_[zi].array().tanh().matrix();
     }
   }
@@ -875,8 +875,7 @@ class Stage2 {
   }
   decltype(prior_workspace<PriorType>()) prior_ws_;
   MatrixR xh1_, xl1_, weights_, low_heads_, exec_a_, xa_, q1_, q2_, value1_, value2_;
-  MatrixR reward_, log_mu_, ratio_, targets_, scratch_, traces_, y_, qz_, qcol_, packed_,
-      logit_row_;
+  MatrixR reward_, log_mu_, ratio_, targets_, scratch_, traces_, y_, qz_, packed_, logit_row_;
   std::vector<MatrixR> eps_, uz_, az_;
   std::array<MatrixR, 2> lq_;
   std::vector<Index> length_;
