@@ -1,8 +1,10 @@
 // bench_autodiff: one training step of the attention prior, on the apes tape and written by hand.
 //
 // Issue 2, section 5. The step (forward, backward, Adam) of the attention prior pi^H_0 with its
-// soft-attention information gating function (paper, section 4, "IGF(x) = m ⊙ x" with m learnt
-// and L_IGF = -H(m) turned into a probability distribution by a softmax):
+// soft-attention information gating function (paper, section 4: IGF(x) = m ⊙ x with a learnt
+// mask m, whose entropy H(m), m turned into a distribution by a softmax, L_APES penalises with
+// weight alpha_m). The issue defines the benchmark's mask as 120 softmax(logits); it is kept
+// here as the definition of the workload:
 //
 //   p      = softmax(mask logits)                        1 x 120
 //   Xm     = X ⊙ (120 p)                                 rows x 120 (broadcast down the rows)
@@ -166,7 +168,6 @@ class AutodiffStep {
 
   const nn::Mlp<S>& mlp() const { return mlp_; }
   const nn::Parameter<S>& mask() const { return mask_; }
-  std::size_t tape_size() const { return tape_.size(); }
 
  private:
   nn::Mlp<S> mlp_;
@@ -415,29 +416,35 @@ CheckResult check_paths(Index rows, double tolerance, const char* type) {
   }
   grad(tape->mask().name, tape->mask().grad, hand.mask_grad());
 
-  // Adam from identical gradients: compare the parameter changes.
+  // Adam: two updates from identical gradients, the second from the gradients at the updated
+  // parameters (the first update is lr g / (|g| + eps) whatever the betas; the second one depends
+  // on the moment recursions). Compared: each parameter's change.
+  std::vector<std::pair<const nn::Parameter<S>*, Matrix<S>*>> pairs;
+  std::vector<Matrix<S>*> hand_grads;
   for (std::size_t l = 0; l < 3; ++l) {
-    hand.weight_grad(l) = layers[l].weight.grad;
-    hand.bias_grad(l) = layers[l].bias.grad;
+    pairs.push_back({&layers[l].weight, &hand.weight(l)});
+    hand_grads.push_back(&hand.weight_grad(l));
+    pairs.push_back({&layers[l].bias, &hand.bias(l)});
+    hand_grads.push_back(&hand.bias_grad(l));
   }
-  hand.mask_grad() = tape->mask().grad;
-  std::vector<Matrix<S>> before;
-  for (std::size_t l = 0; l < 3; ++l) {
-    before.push_back(layers[l].weight.value);
-    before.push_back(layers[l].bias.value);
+  pairs.push_back({&tape->mask(), &hand.mask()});
+  hand_grads.push_back(&hand.mask_grad());
+  for (int update = 0; update < 2; ++update) {
+    if (update == 1) tape->loss_and_grad(batch.x, batch.targets);
+    std::vector<Matrix<S>> before_tape, before_hand;
+    for (std::size_t k = 0; k < pairs.size(); ++k) {
+      *hand_grads[k] = pairs[k].first->grad;
+      before_tape.push_back(pairs[k].first->value);
+      before_hand.push_back(*pairs[k].second);
+    }
+    tape->adam_step();
+    hand.adam_step();
+    for (std::size_t k = 0; k < pairs.size(); ++k) {
+      const double e = rel_err(Matrix<S>(pairs[k].first->value - before_tape[k]),
+                               Matrix<S>(*pairs[k].second - before_hand[k]));
+      r.adam_err = std::max(r.adam_err, std::isnan(e) ? INFINITY : e);
+    }
   }
-  before.push_back(tape->mask().value);
-  tape->adam_step();
-  hand.adam_step();
-  auto upd = [&](std::size_t k, const Matrix<S>& a, const Matrix<S>& h) {
-    const Matrix<S> da = a - before[k], dh = h - before[k];
-    r.adam_err = std::max(r.adam_err, std::isnan(rel_err(da, dh)) ? INFINITY : rel_err(da, dh));
-  };
-  for (std::size_t l = 0; l < 3; ++l) {
-    upd(2 * l, layers[l].weight.value, hand.weight(l));
-    upd(2 * l + 1, layers[l].bias.value, hand.bias(l));
-  }
-  upd(6, tape->mask().value, hand.mask());
   if (std::isnan(r.loss_err)) r.loss_err = INFINITY;
   return r;
 }
