@@ -1,8 +1,15 @@
 # Every benchmarks/bench_*.cpp is one Google Benchmark executable of the same name.
+# bench_stack.cpp (the Bullet Stack domain) also links apes::stack, and is left out without it.
 find_package(benchmark REQUIRED)
 file(GLOB apes_benchmarks CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench_*.cpp)
 foreach(src ${apes_benchmarks})
   get_filename_component(name ${src} NAME_WE)
+  if(name STREQUAL "bench_stack" AND NOT TARGET apes_stack)
+    continue()
+  endif()
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE apes::apes apes_build_flags benchmark::benchmark)
+  if(name STREQUAL "bench_stack")
+    target_link_libraries(${name} PRIVATE apes::stack)
+  endif()
 endforeach()

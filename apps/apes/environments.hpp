@@ -1,5 +1,9 @@
 // The environments the `apes` command knows by name, and their task names. Every subcommand
 // that takes --env / --task goes through here, so names and messages are the same everywhere.
+//
+// The Bullet Stack domain ("stack") is named here but never constructed here: this header stays
+// free of Bullet (transfer.cpp and run.cpp include it), and only the translation units that
+// serve it (expert_stack.cpp, render.cpp) include apes/stack.hpp and stack_cli.hpp.
 #pragma once
 
 #include <array>
@@ -12,7 +16,11 @@
 
 namespace apes::cli {
 
-inline constexpr std::array<std::string_view, 2> kEnvironmentNames{"corridor", "pendulum"};
+inline constexpr std::array<std::string_view, 3> kEnvironmentNames{"corridor", "pendulum", "stack"};
+inline constexpr std::string_view kStackName = "stack";
+/// The Stack domain's source tasks by name (Stack::task_name; checked in stack_cli.hpp).
+inline constexpr std::array<std::string_view, 6> kStackSourceTaskNames{
+    "source-0-1", "source-0-2", "source-0-3", "source-1-2", "source-1-3", "source-2-3"};
 
 /// Pseudo-task of task environments: a uniformly drawn source task each episode (stage 1).
 inline constexpr std::string_view kSourceTask = "source";
@@ -40,9 +48,16 @@ decltype(auto) with_environment(std::string_view name, F&& f) {
     apes::Pendulum env;
     return f(env);
   }
+  if (name == kStackName)
+    throw UsageError("environment 'stack' is served by `apes expert` and `apes render` only");
   throw UsageError(std::string("unknown environment '") + std::string(name) +
                    "'; valid environments: " + join(kEnvironmentNames));
 }
+
+/// Whether --task also accepts each of E's source tasks by its name (E::task_name, e.g.
+/// "source-0-1"). Off by default; the Stack domain turns it on (stack_cli.hpp).
+template <class E>
+inline constexpr bool kNamedSourceTasks = false;
 
 /// The task names environment E accepts; the first is the default.
 template <Environment E>
@@ -51,6 +66,8 @@ std::vector<std::string> task_names() {
     std::vector<std::string> names;
     for (std::string_view n : E::transfer_task_names()) names.emplace_back(n);
     names.emplace_back(kSourceTask);
+    if constexpr (kNamedSourceTasks<E>)
+      for (const auto& t : E::source_tasks()) names.push_back(E::task_name(t));
     return names;
   } else {
     return {std::string(kNoTask), "default"};
@@ -79,9 +96,16 @@ void select_task(E& env, std::string_view task, Rng& rng) {
     if (task == kSourceTask) {
       const auto tasks = E::source_tasks();
       env.set_task(tasks[rng.below(std::size(tasks))]);
-    } else {
-      env.set_task(E::transfer_task(task));
+      return;
     }
+    if constexpr (kNamedSourceTasks<E>) {
+      for (const auto& t : E::source_tasks())
+        if (E::task_name(t) == task) {
+          env.set_task(t);
+          return;
+        }
+    }
+    env.set_task(E::transfer_task(task));
   } else {
     (void)env;
     (void)task;

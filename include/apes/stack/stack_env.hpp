@@ -209,17 +209,26 @@ class Stack {
   // 2) lower to the grip height, 1 cm below the block's centre (it held better than the paper's
   // 5 mm above it), starting on the last step of 1; 3) close until the fingers stop on the block
   // (this step also finishes the last 2 cm of the descent); 4) raise, 5) over the pad at the
-  // carry height, begun once the TCP is 10 cm up and kept outside the tube until the block's
-  // bottom will clear the tube's top; the block's xy is judged (within over_pad_tolerance,
-  // 10 mm, at most 60 steps; the probe's 6 mm cost too many steps under noise); 6) open until
-  // the block is 4 cm below the grip and slower than 0.1 m/s, or already clear of the
-  // fingertips (the paper's "within 14 cm of the pad" never ends for the 4th block). A block
-  // lost on the way sends the expert back to 1. The overlaps fit four blocks into 65 steps
-  // (53 on average without noise). Motion actions are clip((target - TCP) / 0.05) — the paper's
-  // gain of 21 on the displacement, near enough — plus Gaussian noise (std expert_noise) on the
-  // three motion dimensions, clipped to [-1, 1]; the gripper gets no noise.
+  // carry height, begun once the TCP is 10 cm up; the block's xy is judged (within
+  // over_pad_tolerance, 12 mm, at most 60 steps) and the TCP must be 2.5 cm above the tube's top;
+  // 6) open until the block is 4 cm below the grip and slower than 0.1 m/s, or already clear of
+  // the fingertips (the paper's "within 14 cm of the pad" never ends for the 4th block). A block
+  // lost on the way sends the expert back to 1. Along every step of 1, 2 and 5 the planned
+  // straight path is checked against the tube (path_clear): going to a block, the open fingers
+  // descend only where they clear the rim; carrying, the block moves towards the pad only as far
+  // as it clears the rim. Without that check a noisy step dragged the block over the rim, which
+  // tipped it in the grasp (it landed tilted, or on the rim), and open fingers caught on a wall.
+  // The overlaps fit four blocks into 65 steps (56 without noise). Motion actions are
+  // clip((target - TCP) / 0.05) — the paper's gain of 21 on the displacement, near enough —
+  // plus Gaussian noise (std expert_noise) on the three motion dimensions, clipped to [-1, 1];
+  // the gripper gets no noise.
   static constexpr double kCarry = kStartHeight;
   static constexpr double kGripBelow = 0.01;
+  // The release needs the TCP at least this far above the tube's top (0.225 m, 1 cm under the
+  // carry height): the open fingers' bottom (1 cm below the TCP) then clears it by 1.5 cm. The
+  // block is over the tube's opening by then; requiring the carry height within +-1 cm, as
+  // before, cost steps whenever the noise lifted the TCP (0.215 m measured slightly worse).
+  static constexpr double kReleaseClearance = 0.025;
 
   Action expert_action(Rng& rng) const {
     const btVector3 g = scene_->tcp();
@@ -242,29 +251,38 @@ class Stack {
           target = btVector3(g.x(), g.y(), static_cast<btScalar>(kCarry));
           grip = -1;
           break;
-        case ExpertSegment::over_pad: {
-          // Towards the pad; while the block's bottom will still be below the tube's top after
-          // this step, only up to 8 cm (per axis) from the pad's centre, outside the tube.
-          double ox = p.x() - kPad.x(), oy = p.y() - kPad.y();
-          const double m = std::max(std::abs(ox), std::abs(oy));
-          double keep = 0;
-          const double rise = std::clamp(kCarry - g.z(), 0.0, kStep);  // this step's climb
-          if (p.z() - kBlockHalf + rise < config_.tube_height + 0.005 && m > 1e-9)
-            keep = std::min(1.0, 0.08 / m);
-          target = btVector3(static_cast<btScalar>(g.x() - ox * (1 - keep)),
-                             static_cast<btScalar>(g.y() - oy * (1 - keep)),
-                             static_cast<btScalar>(kCarry));
+        case ExpertSegment::over_pad:
+          target = btVector3(kPad.x(), kPad.y(), static_cast<btScalar>(kCarry)) + (g - p);
+          target.setZ(static_cast<btScalar>(kCarry));
           grip = -1;
           break;
-        }
         case ExpertSegment::release:
         case ExpertSegment::done:
           break;
       }
     }
+    // This step's planned TCP displacement (m), at most one step per axis.
+    std::array<double, 3> d{};
+    for (int c = 0; c < 3; ++c)
+      d[static_cast<std::size_t>(c)] = kStep * std::clamp((target[c] - g[c]) / kStep, -1.0, 1.0);
+    // Keep the fingers and the carried block off the tube's walls along the step's (straight)
+    // path: while going to a block, descend only as far as the open fingers clear the rim; while
+    // carrying, move towards the pad only as far as the block clears it (the probe's "keep out
+    // until the block will clear the top" let a noisy step drag the block over the rim, which
+    // tipped it in the grasp and it landed tilted or on the rim).
+    if (segment_ == ExpertSegment::above || segment_ == ExpertSegment::lower) {
+      for (int k = 0; k <= 10 && !path_clear(g, d, false); ++k)
+        d[2] = std::min(kStep, d[2] + 0.01);  // descend less (or climb)
+    } else if (segment_ == ExpertSegment::over_pad) {
+      const double dx = d[0], dy = d[1];
+      for (int k = 1; k <= 10 && !path_clear(g, d, true); ++k) {
+        d[0] = dx * (1 - 0.1 * k);
+        d[1] = dy * (1 - 0.1 * k);
+      }
+    }
     Action a{};
     for (int c = 0; c < 3; ++c) {
-      double v = std::clamp((target[c] - g[c]) / kStep, -1.0, 1.0);
+      double v = d[static_cast<std::size_t>(c)] / kStep;
       v += config_.expert_noise * rng.normal();
       a[static_cast<std::size_t>(c)] = static_cast<Real>(std::clamp(v, -1.0, 1.0));
     }
@@ -276,6 +294,36 @@ class Stack {
  private:
   int expert_block() const {
     return task_.order[std::min<std::size_t>(expert_k_, task_.length - 1)];
+  }
+
+  // Whether moving the TCP from g by d (a straight line, sampled at 10 points) keeps the open
+  // fingers (or, when `carrying`, the expert's block and the closed fingers) clear of the tube's
+  // walls: wherever a footprint overlaps the walls' ring (3 mm margin), its bottom must be 4 mm
+  // above the tube's top. Wider margins (6 mm) cost more steps than they saved (docs/stack.md).
+  bool path_clear(const btVector3& g, const std::array<double, 3>& d, bool carrying) const {
+    constexpr double margin = 0.003;
+    const double outer = config_.tube_inner_half + 0.005, inner = config_.tube_inner_half;
+    const double top = config_.tube_height + 0.004;
+    const auto f = scene_->fingers();
+    const double spread = std::max(f[0], f[1]) + kFingerHalf[1];  // fingers along the world y
+    const btVector3 p = scene_->block_position(expert_block());
+    auto over_ring = [&](double cx, double cy, double hx, double hy) {
+      const bool overlaps = std::abs(cx - kPad.x()) < outer + hx + margin &&
+                            std::abs(cy - kPad.y()) < outer + hy + margin;
+      const bool within = std::abs(cx - kPad.x()) + hx < inner - margin &&
+                          std::abs(cy - kPad.y()) + hy < inner - margin;
+      return overlaps && !within;
+    };
+    for (int k = 1; k <= 10; ++k) {
+      const double s = 0.1 * k;
+      const double x = g.x() + s * d[0], y = g.y() + s * d[1], z = g.z() + s * d[2];
+      // Fingers: 1 cm below the TCP at the bottom, kFingerHalf[0] wide along x.
+      if (z - 0.01 < top && over_ring(x, y, kFingerHalf[0], spread)) return false;
+      if (carrying && z + (p.z() - g.z()) - kBlockHalf < top &&
+          over_ring(x + (p.x() - g.x()), y + (p.y() - g.y()), kBlockHalf, kBlockHalf))
+        return false;
+    }
+    return true;
   }
 
   // Whether the expert's block sits between the fingers.
@@ -332,7 +380,8 @@ class Stack {
         const double off = std::hypot(p.x() - kPad.x(), p.y() - kPad.y());
         if (!held(b)) {
           enter(ExpertSegment::above);
-        } else if ((off < config_.over_pad_tolerance && std::abs(g.z() - kCarry) < 0.01) ||
+        } else if ((off < config_.over_pad_tolerance &&
+                    g.z() > config_.tube_height + kReleaseClearance) ||
                    segment_steps_ >= 60) {
           enter(ExpertSegment::release);
         }
