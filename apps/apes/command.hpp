@@ -11,11 +11,14 @@
 // CMake glob picks up the new file).
 //
 // Exit codes: 0 success; 1 a run-time failure; 2 a usage error (an unknown name, a bad value,
-// a parse error), with a message on stderr that says what is valid.
+// a parse error) or bad input (an apes::InputError: a config, checkpoint or run directory that is
+// missing, malformed, of another version or env; an output folder that cannot be created or
+// written), with one line on stderr that names the problem and the place.
 #pragma once
 
 #include <CLI/CLI.hpp>
 #include <exception>
+#include <filesystem>
 #include <iostream>
 #include <stdexcept>
 #include <string>
@@ -67,6 +70,17 @@ void run(std::string_view command, Outcome& outcome, Body&& body) {
   } catch (const UsageError& e) {
     std::cerr << "apes " << command << ": error: " << e.what() << "\n"
               << "Run with --help for more information.\n";
+    outcome.exit_code = kUsageError;
+  } catch (const apes::InputError& e) {
+    std::cerr << "apes " << command << ": error: " << e.what() << "\n";
+    outcome.exit_code = kUsageError;
+  } catch (const std::filesystem::filesystem_error& e) {
+    // A folder the command was given that cannot be created or read (the subcommands touch the
+    // file system directly only for the paths on their command line).
+    std::string what = e.what();  // "filesystem error: cannot create directories: ... [path]"
+    if (const std::string_view prefix = "filesystem error: "; what.starts_with(prefix))
+      what.erase(0, prefix.size());
+    std::cerr << "apes " << command << ": error: " << what << "\n";
     outcome.exit_code = kUsageError;
   } catch (const apes::Error& e) {
     std::cerr << "apes " << command << ": error: " << e.what() << "\n";

@@ -3,7 +3,7 @@
 //   apes expert --env corridor --task sparse-2 --episodes 100 [--seed S] [--json]
 //
 // Each subcommand registers itself; this file only builds the app, parses and returns the
-// subcommand's exit code (2 for usage errors, 1 for run-time failures).
+// subcommand's exit code (2 for usage errors and bad input, 1 for run-time failures).
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <iostream>
@@ -45,7 +45,9 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 256));
   app.footer(
       "Run `apes <subcommand> --help` for a subcommand's options.\n"
-      "Exit codes: 0 success, 1 run-time failure, 2 usage error (unknown name, bad value).");
+      "Exit codes: 0 success, 1 run-time failure, 2 usage error or bad input (unknown name, bad\n"
+      "value; a config, checkpoint or run directory that is malformed, missing or of another\n"
+      "version or env; an output folder that cannot be written).");
 
   std::vector<apes::cli::Command> commands = apes::cli::registry();
   std::sort(commands.begin(), commands.end(),

@@ -72,19 +72,27 @@ inline void write_file_atomically(const std::filesystem::path& path,
   }
 }
 
-/// Reads a whole file; throws apes::Error naming the file when it cannot.
+/// Reads a whole file; throws apes::InputError naming the file when it cannot.
 inline std::vector<std::uint8_t> read_file_bytes(const std::filesystem::path& path) {
+  // A folder opens as a stream on Linux, and seeking to its end gives a huge offset on ext4
+  // (its hash-tree end), which would be taken for the size: refuse folders first.
+  std::error_code ec;
+  const auto status = std::filesystem::status(path, ec);
+  if (!std::filesystem::exists(status))
+    throw InputError("cannot open the file for reading: no such file", path.string());
+  if (std::filesystem::is_directory(status))
+    throw InputError("cannot open the file for reading: it is a folder", path.string());
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw Error("cannot open the file for reading", path.string());
+  if (!in) throw InputError("cannot open the file for reading", path.string());
   std::vector<std::uint8_t> bytes;
   in.seekg(0, std::ios::end);
   const auto end = in.tellg();
-  if (end < 0) throw Error("cannot determine the file's size", path.string());
+  if (end < 0) throw InputError("cannot determine the file's size", path.string());
   bytes.resize(static_cast<std::size_t>(end));
   in.seekg(0, std::ios::beg);
   if (!bytes.empty())
     in.read(reinterpret_cast<char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
-  if (!in) throw Error("reading the file failed", path.string());
+  if (!in) throw InputError("reading the file failed", path.string());
   return bytes;
 }
 

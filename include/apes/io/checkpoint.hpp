@@ -26,8 +26,8 @@
 //
 // Opening checks the manifest (missing, truncated, malformed), the format name and version and the
 // env, and that every listed file is present with the recorded size; reading a file also checks
-// its FNV-1a checksum. Every failure is an apes::Error naming the file. One writer per run
-// directory at a time.
+// its FNV-1a checksum. Every failure is an apes::Error naming the file (an apes::InputError when
+// the checkpoint or the run directory is at fault). One writer per run directory at a time.
 //
 // Needs nlohmann_json (CMake target nlohmann_json::nlohmann_json).
 #pragma once
@@ -96,14 +96,15 @@ inline void sync_directory(const std::filesystem::path& dir) {
 }
 
 /// Checkpoint entry names become file names: letters, digits, '_' and '-' only.
-inline void check_entry_name(std::string_view name, std::string_view where) {
+template <class E = Error>  // InputError when the name comes from a file
+void check_entry_name(std::string_view name, std::string_view where) {
   const bool ok =
       !name.empty() && name.size() <= 100 && std::all_of(name.begin(), name.end(), [](char c) {
         return (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') ||
                c == '_' || c == '-';
       });
   if (!ok)
-    throw Error(
+    throw E(
         cat("invalid checkpoint entry name \"", name, "\" (use 1-100 letters, digits, '_' or '-')"),
         where);
 }
@@ -130,7 +131,7 @@ inline bool is_temporary(const std::string& file) {
 inline const nlohmann::json& manifest_field(const nlohmann::json& m, const char* key,
                                             const std::string& where) {
   const auto it = m.find(key);
-  if (it == m.end()) throw Error(cat("checkpoint manifest has no \"", key, "\" field"), where);
+  if (it == m.end()) throw InputError(cat("checkpoint manifest has no \"", key, "\" field"), where);
   return *it;
 }
 
@@ -138,8 +139,8 @@ inline std::string manifest_string(const nlohmann::json& m, const char* key,
                                    const std::string& where) {
   const auto& v = manifest_field(m, key, where);
   if (!v.is_string())
-    throw Error(cat("checkpoint manifest: \"", key, "\" must be a string, found ", found(v)),
-                where);
+    throw InputError(cat("checkpoint manifest: \"", key, "\" must be a string, found ", found(v)),
+                     where);
   return v.get<std::string>();
 }
 
@@ -147,8 +148,8 @@ inline std::int64_t manifest_integer(const nlohmann::json& m, const char* key,
                                      const std::string& where) {
   const auto& v = manifest_field(m, key, where);
   if (!v.is_number_integer() || (v.is_number_unsigned() && v.get<std::uint64_t>() > INT64_MAX))
-    throw Error(cat("checkpoint manifest: \"", key, "\" must be an integer, found ", found(v)),
-                where);
+    throw InputError(cat("checkpoint manifest: \"", key, "\" must be an integer, found ", found(v)),
+                     where);
   return v.get<std::int64_t>();
 }
 
@@ -164,22 +165,24 @@ class RunDirectory {
   /// the folder and the system error when it cannot.
   static RunDirectory create(const std::filesystem::path& dir) {
     namespace fs = std::filesystem;
-    if (dir.empty()) throw Error("the run directory's path is empty", "RunDirectory::create");
+    if (dir.empty()) throw InputError("the run directory's path is empty", "RunDirectory::create");
     RunDirectory run(dir);
     for (const fs::path& d : {run.path_, run.checkpoint_path()}) {
       std::error_code ec;
       fs::create_directories(d, ec);
       if (ec)
-        throw Error(detail::cat("cannot create the run directory: ", ec.message()), d.string());
+        throw InputError(detail::cat("cannot create the run directory: ", ec.message()),
+                         d.string());
       if (!fs::is_directory(d, ec))
-        throw Error("cannot create the run directory: the path exists and is not a folder",
-                    d.string());
+        throw InputError("cannot create the run directory: the path exists and is not a folder",
+                         d.string());
       const fs::path probe = d / ".apes-write-probe";
       const std::uint8_t byte = 0;
       try {
         apes::write_file_atomically(probe, std::span(&byte, 1));
       } catch (const Error& e) {
-        throw Error(detail::cat("the run directory is not writable: ", e.problem()), d.string());
+        throw InputError(detail::cat("the run directory is not writable: ", e.problem()),
+                         d.string());
       }
       fs::remove(probe, ec);
     }
@@ -189,9 +192,9 @@ class RunDirectory {
   /// An existing run directory (to resume or read): DIR must be a folder.
   static RunDirectory open(const std::filesystem::path& dir) {
     std::error_code ec;
-    if (!std::filesystem::exists(dir, ec)) throw Error("no such run directory", dir.string());
+    if (!std::filesystem::exists(dir, ec)) throw InputError("no such run directory", dir.string());
     if (!std::filesystem::is_directory(dir, ec))
-      throw Error("the run directory's path is not a folder", dir.string());
+      throw InputError("the run directory's path is not a folder", dir.string());
     return RunDirectory(dir);
   }
 
@@ -353,16 +356,16 @@ class Checkpoint {
   static Checkpoint open(const std::filesystem::path& dir, const CheckpointKind& expected) {
     namespace fs = std::filesystem;
     std::error_code ec;
-    if (!fs::exists(dir, ec)) throw Error("no such folder", dir.string());
+    if (!fs::exists(dir, ec)) throw InputError("no such folder", dir.string());
     if (!fs::is_directory(dir, ec))
-      throw Error("not a folder, expected a run directory", dir.string());
+      throw InputError("not a folder, expected a run directory", dir.string());
     fs::path folder = dir;
     if (!fs::exists(dir / kManifestFile, ec) && fs::is_directory(dir / "checkpoint", ec))
       folder = dir / "checkpoint";
     const fs::path mpath = folder / kManifestFile;
     const std::string where = mpath.string();
     if (!fs::exists(mpath, ec))
-      throw Error(
+      throw InputError(
           "no finished checkpoint: the manifest is missing (the run may have stopped before its "
           "first checkpoint was complete)",
           where);
@@ -370,75 +373,76 @@ class Checkpoint {
     try {
       m = io::read_json(mpath);
     } catch (const Error& e) {
-      throw Error(detail::cat("the checkpoint manifest is unreadable: ", e.problem()), e.place());
+      throw InputError(detail::cat("the checkpoint manifest is unreadable: ", e.problem()),
+                       e.place());
     }
     if (!m.is_object())
-      throw Error(
+      throw InputError(
           detail::cat("the checkpoint manifest must be an object, found ", detail::found(m)),
           where);
     const std::string schema = detail::manifest_string(m, "manifest", where);
     if (schema != kManifestSchema)
-      throw Error(detail::cat("not a checkpoint manifest: \"manifest\" is \"", schema,
-                              "\", expected \"", kManifestSchema, "\""),
-                  where);
+      throw InputError(detail::cat("not a checkpoint manifest: \"manifest\" is \"", schema,
+                                   "\", expected \"", kManifestSchema, "\""),
+                       where);
     const std::int64_t schema_version = detail::manifest_integer(m, "manifest_version", where);
     if (schema_version != kManifestSchemaVersion)
-      throw Error(detail::cat("checkpoint manifest version ", std::to_string(schema_version),
-                              " is not supported (this build reads version ",
-                              std::to_string(kManifestSchemaVersion), ")"),
-                  where);
+      throw InputError(detail::cat("checkpoint manifest version ", std::to_string(schema_version),
+                                   " is not supported (this build reads version ",
+                                   std::to_string(kManifestSchemaVersion), ")"),
+                       where);
     Checkpoint ck;
     ck.dir_ = folder;
     ck.kind_.format = detail::manifest_string(m, "format", where);
     ck.kind_.version = detail::manifest_integer(m, "format_version", where);
     ck.kind_.env = detail::manifest_string(m, "env", where);
     if (ck.kind_.format != expected.format)
-      throw Error(detail::cat("the checkpoint holds \"", ck.kind_.format, "\", expected \"",
-                              expected.format, "\""),
-                  where);
+      throw InputError(detail::cat("the checkpoint holds \"", ck.kind_.format, "\", expected \"",
+                                   expected.format, "\""),
+                       where);
     if (ck.kind_.version != expected.version)
-      throw Error(detail::cat("checkpoint format \"", ck.kind_.format, "\" version ",
-                              std::to_string(ck.kind_.version),
-                              " is not supported (this build reads version ",
-                              std::to_string(expected.version), ")"),
-                  where);
+      throw InputError(detail::cat("checkpoint format \"", ck.kind_.format, "\" version ",
+                                   std::to_string(ck.kind_.version),
+                                   " is not supported (this build reads version ",
+                                   std::to_string(expected.version), ")"),
+                       where);
     if (!expected.env.empty() && ck.kind_.env != expected.env)
-      throw Error(detail::cat("the checkpoint was written for env \"", ck.kind_.env,
-                              "\", expected env \"", expected.env, "\""),
-                  where);
+      throw InputError(detail::cat("the checkpoint was written for env \"", ck.kind_.env,
+                                   "\", expected env \"", expected.env, "\""),
+                       where);
     ck.generation_ = detail::manifest_integer(m, "generation", where);
     ck.apes_version_ = detail::manifest_string(m, "apes_version", where);
     ck.info_ = detail::manifest_field(m, "info", where);
     const auto& files = detail::manifest_field(m, "files", where);
     if (!files.is_object())
-      throw Error(detail::cat("checkpoint manifest: \"files\" must be an object, found ",
-                              detail::found(files)),
-                  where);
+      throw InputError(detail::cat("checkpoint manifest: \"files\" must be an object, found ",
+                                   detail::found(files)),
+                       where);
     for (const auto& [name, entry] : files.items()) {
       const std::string ctx = detail::cat("checkpoint manifest, file \"", name, "\"");
-      if (!entry.is_object()) throw Error(detail::cat(ctx, " must be an object"), where);
-      detail::check_entry_name(name, where);
+      if (!entry.is_object()) throw InputError(detail::cat(ctx, " must be an object"), where);
+      detail::check_entry_name<InputError>(name, where);
       Entry e;
       e.file = detail::manifest_string(entry, "file", where);
       e.kind = detail::manifest_string(entry, "kind", where);
       const auto& bytes = detail::manifest_field(entry, "bytes", where);
       const auto& sum = detail::manifest_field(entry, "fnv1a64", where);
       if (!bytes.is_number_unsigned() || !sum.is_number_unsigned())
-        throw Error(detail::cat(ctx, ": \"bytes\" and \"fnv1a64\" must be unsigned integers"),
-                    where);
+        throw InputError(detail::cat(ctx, ": \"bytes\" and \"fnv1a64\" must be unsigned integers"),
+                         where);
       e.bytes = bytes.get<std::uint64_t>();
       e.sum = sum.get<std::uint64_t>();
       if (e.file.empty() || e.file.find('/') != std::string::npos || e.file[0] == '.')
-        throw Error(detail::cat(ctx, ": invalid file name \"", e.file, "\""), where);
+        throw InputError(detail::cat(ctx, ": invalid file name \"", e.file, "\""), where);
       const fs::path p = folder / e.file;
       if (!fs::is_regular_file(p, ec))
-        throw Error("a file the checkpoint manifest lists is missing", p.string());
+        throw InputError("a file the checkpoint manifest lists is missing", p.string());
       const auto size = fs::file_size(p, ec);
       if (ec || size != e.bytes)
-        throw Error(detail::cat("the file holds ", std::to_string(size),
-                                " bytes, the checkpoint manifest says ", std::to_string(e.bytes),
-                                " (truncated or replaced)"),
-                    p.string());
+        throw InputError(detail::cat("the file holds ", std::to_string(size),
+                                     " bytes, the checkpoint manifest says ",
+                                     std::to_string(e.bytes), " (truncated or replaced)"),
+                         p.string());
       ck.entries_.emplace(name, std::move(e));
     }
     return ck;
@@ -493,12 +497,12 @@ class Checkpoint {
     if (it == entries_.end()) {
       std::string have;
       for (const auto& [n, e] : entries_) have.append(have.empty() ? "" : ", ").append(n);
-      throw Error(detail::cat("the checkpoint holds no \"", name,
-                              "\" (it holds: ", have.empty() ? std::string("nothing") : have, ")"),
-                  (dir_ / kManifestFile).string());
+      throw InputError(detail::cat("the checkpoint holds no \"", name, "\" (it holds: ",
+                                   have.empty() ? std::string("nothing") : have, ")"),
+                       (dir_ / kManifestFile).string());
     }
     if (it->second.kind != kind)
-      throw Error(
+      throw InputError(
           detail::cat("checkpoint entry \"", name, "\" is ", it->second.kind, ", not ", kind),
           (dir_ / it->second.file).string());
     return {it->second, dir_ / it->second.file};
@@ -510,12 +514,12 @@ class Checkpoint {
                                                   const std::filesystem::path& path) {
     auto bytes = apes::read_file_bytes(path);
     if (bytes.size() != e.bytes)
-      throw Error(detail::cat("the file holds ", std::to_string(bytes.size()),
-                              " bytes, the checkpoint manifest says ", std::to_string(e.bytes),
-                              " (truncated or replaced)"),
-                  path.string());
+      throw InputError(detail::cat("the file holds ", std::to_string(bytes.size()),
+                                   " bytes, the checkpoint manifest says ", std::to_string(e.bytes),
+                                   " (truncated or replaced)"),
+                       path.string());
     if (apes::fnv1a64(bytes) != e.sum)
-      throw Error(
+      throw InputError(
           "the file's checksum does not match the checkpoint manifest (corrupt or replaced)",
           path.string());
     return bytes;

@@ -35,10 +35,11 @@
 //   void apply_overrides(T&, span<const string>, where)    several, in order
 //   std::vector<KeyDoc> describe(const T&)                 every dotted key: type, default, doc
 //
-// Every error is an apes::Error whose message names the full dotted key ("stage1.hidden[1]") and
-// whose place is the file (or the override). An unknown key names the closest valid key; a wrong
-// type names the expected type and what was found; a constraint violation names the value and the
-// allowed range. from_json is all-or-nothing: on error the target struct is unchanged.
+// Every error is an apes::InputError (an apes::Error) whose message names the full dotted key
+// ("stage1.hidden[1]") and whose place is the file (or the override). An unknown key names the
+// closest valid key; a wrong type names the expected type and what was found; a constraint
+// violation names the value and the allowed range. from_json is all-or-nothing: on error the target
+// struct is unchanged.
 //
 // Supported member types: bool, integers (a JSON number with a fractional part or outside the
 // type's range is rejected; an integral float such as 1e6 is accepted), float and double (any
@@ -369,6 +370,12 @@ std::string type_name() {
     return "?";
 }
 
+/// JSON text of a value for an error message: invalid UTF-8 in a string (which an override's
+/// text may hold) is shown as U+FFFD instead of making dump() throw.
+inline std::string text_of(const nlohmann::json& j) {
+  return j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace);
+}
+
 /// A short description of a JSON value for error messages: `a string "abc"`, `a number 1.5`.
 inline std::string found(const nlohmann::json& j) {
   auto shorten = [](std::string s) {
@@ -381,16 +388,16 @@ inline std::string found(const nlohmann::json& j) {
     case nlohmann::json::value_t::boolean:
       return cat("a boolean ", j.get<bool>() ? "true" : "false");
     case nlohmann::json::value_t::string:
-      return cat("a string ", shorten(j.dump()));
+      return cat("a string ", shorten(text_of(j)));
     case nlohmann::json::value_t::number_integer:
     case nlohmann::json::value_t::number_unsigned:
-      return cat("an integer ", j.dump());
+      return cat("an integer ", text_of(j));
     case nlohmann::json::value_t::number_float:
-      return cat("a number ", j.dump());
+      return cat("a number ", text_of(j));
     case nlohmann::json::value_t::array:
-      return cat("an array ", shorten(j.dump()));
+      return cat("an array ", shorten(text_of(j)));
     case nlohmann::json::value_t::object:
-      return cat("an object ", shorten(j.dump()));
+      return cat("an object ", shorten(text_of(j)));
     default:
       return cat("a ", j.type_name());
   }
@@ -499,7 +506,7 @@ nlohmann::json write_value(const V& v) {
 
 struct Context {
   std::string where;
-  [[noreturn]] void fail(const std::string& what) const { throw Error(what, where); }
+  [[noreturn]] void fail(const std::string& what) const { throw InputError(what, where); }
   [[noreturn]] void wrong_type(const std::string& path, const std::string& expected,
                                const nlohmann::json& j) const {
     fail(cat(in_quotes(path), " must be ", expected, ", found ", found(j)));
@@ -521,25 +528,25 @@ void read_integer(const nlohmann::json& j, V& out, const std::string& path, cons
   };
   if (j.is_number_unsigned()) {
     const auto u = j.get<std::uint64_t>();
-    if (!std::in_range<V>(u)) range_error(j.dump());
+    if (!std::in_range<V>(u)) range_error(text_of(j));
     out = static_cast<V>(u);
   } else if (j.is_number_integer()) {
     const auto s = j.get<std::int64_t>();
-    if (!std::in_range<V>(s)) range_error(j.dump());
+    if (!std::in_range<V>(s)) range_error(text_of(j));
     out = static_cast<V>(s);
   } else if (j.is_number_float()) {
     const double d = j.get<double>();
     if (!std::isfinite(d) || d != std::trunc(d)) ctx.wrong_type(path, type_name<V>(), j);
     constexpr double two63 = 9223372036854775808.0, two64 = 18446744073709551616.0;
     if (d < 0) {
-      if (d < -two63) range_error(j.dump());
+      if (d < -two63) range_error(text_of(j));
       const auto s = static_cast<std::int64_t>(d);
-      if (!std::in_range<V>(s)) range_error(j.dump());
+      if (!std::in_range<V>(s)) range_error(text_of(j));
       out = static_cast<V>(s);
     } else {
-      if (d >= two64) range_error(j.dump());
+      if (d >= two64) range_error(text_of(j));
       const auto u = static_cast<std::uint64_t>(d);
-      if (!std::in_range<V>(u)) range_error(j.dump());
+      if (!std::in_range<V>(u)) range_error(text_of(j));
       out = static_cast<V>(u);
     }
   } else {
@@ -563,7 +570,7 @@ void read_value(const nlohmann::json& j, V& out, const std::string& path, const 
     const double d = j.get<double>();
     if (!std::isfinite(d)) ctx.wrong_type(path, "a finite number", j);
     if (std::abs(d) > static_cast<double>(std::numeric_limits<V>::max()))
-      ctx.fail(cat(in_quotes(path), " is ", j.dump(), ", which is outside the range of ",
+      ctx.fail(cat(in_quotes(path), " is ", text_of(j), ", which is outside the range of ",
                    std::is_same_v<V, float> ? "float" : "double"));
     out = static_cast<V>(d);
   } else if constexpr (std::is_same_v<V, std::string>) {
@@ -582,7 +589,7 @@ void read_value(const nlohmann::json& j, V& out, const std::string& path, const 
       const std::size_t d = edit_distance(s, name);
       if (d < best_d) best_d = d, best = name;
     }
-    std::string msg = cat(in_quotes(path), " is ", j.dump(), ", but must be ", type_name<V>());
+    std::string msg = cat(in_quotes(path), " is ", text_of(j), ", but must be ", type_name<V>());
     if (!best.empty()) msg.append(" (did you mean \"").append(best).append("\"?)");
     ctx.fail(msg);
   } else if constexpr (Described<V>) {
@@ -615,11 +622,11 @@ std::string value_text(const V& v) {
   else if constexpr (std::is_arithmetic_v<V>)
     return number_text(v);
   else if constexpr (std::is_same_v<V, std::string>)
-    return nlohmann::json(v).dump();
+    return text_of(nlohmann::json(v));
   else if constexpr (NamedEnum<V>)
     return in_quotes(enum_name(v));
   else
-    return write_value(v).dump();
+    return text_of(write_value(v));
 }
 
 template <class C, class V>
@@ -648,7 +655,10 @@ void read_struct(const nlohmann::json& j, T& cfg, const std::string& path, const
   if (!j.is_object())
     ctx.wrong_type(path.empty() ? std::string("the config") : path, "an object", j);
   const auto fs = fields_of<T>();
-  for (const auto& [key, value] : j.items()) {
+  for (const auto& item : j.items()) {
+    // Not a structured binding: clang before 16 cannot capture one in the lambdas below.
+    const std::string& key = item.key();
+    const nlohmann::json& value = item.value();
     bool matched = false;
     std::apply(
         [&](const auto&... f) {
@@ -773,7 +783,7 @@ void set_override(T& cfg, std::string_view assignment, std::string_view where = 
   const std::string place = detail::cat(where, ": ", assignment);
   const auto eq = assignment.find('=');
   if (eq == std::string_view::npos)
-    throw Error("an override must look like key=value (for example stage1.batch=32)", place);
+    throw InputError("an override must look like key=value (for example stage1.batch=32)", place);
   const std::string_view key = assignment.substr(0, eq);
   const std::string_view text = assignment.substr(eq + 1);
   std::vector<std::string> segments;
@@ -782,7 +792,7 @@ void set_override(T& cfg, std::string_view assignment, std::string_view where = 
     segments.emplace_back(
         key.substr(start, dot == std::string_view::npos ? key.npos : dot - start));
     if (segments.back().empty())
-      throw Error(detail::cat("the override's key \"", key, "\" has an empty part"), place);
+      throw InputError(detail::cat("the override's key \"", key, "\" has an empty part"), place);
     if (dot == std::string_view::npos) break;
     start = dot + 1;
   }
@@ -791,7 +801,9 @@ void set_override(T& cfg, std::string_view assignment, std::string_view where = 
   if (kind == detail::LeafKind::text && !(text.size() >= 2 && text.front() == '"')) {
     value = std::string(text);
   } else {
-    value = nlohmann::json::parse(text.begin(), text.end(), nullptr, /*allow_exceptions=*/false);
+    // The same depth limit and duplicate-key check as a file (see parse_json).
+    value = nlohmann::json::parse(text.begin(), text.end(), detail::DuplicateKeyCheck(place),
+                                  /*allow_exceptions=*/false);
     // Not JSON: pass the text on as a string, so the binder reports the expected type.
     if (value.is_discarded()) value = std::string(text);
   }

@@ -25,6 +25,11 @@
 
 namespace apes::io {
 
+/// How deeply parse_json lets objects and arrays nest. Every apes file nests a few levels; the
+/// limit keeps the recursive parts of nlohmann::json (dump, copy, compare) far from the stack's end
+/// whatever a file holds.
+inline constexpr std::size_t kMaxJsonDepth = 256;
+
 namespace detail {
 
 /// Concatenates strings by appending only. (GCC 12 warns, falsely, about `"text" + std::string&&`,
@@ -74,16 +79,18 @@ class DuplicateKeyCheck {
     using E = nlohmann::json::parse_event_t;
     switch (event) {
       case E::object_start:
-        stack_.push_back(Frame{false, {}, {}, 0});
-        break;
       case E::array_start:
-        stack_.push_back(Frame{true, {}, {}, 0});
+        if (stack_.size() >= kMaxJsonDepth)
+          throw InputError(cat("the JSON nests deeper than ", std::to_string(kMaxJsonDepth),
+                               " levels (objects and arrays in one another)"),
+                           where_);
+        stack_.push_back(Frame{event == E::array_start, {}, {}, 0});
         break;
       case E::key: {
         Frame& f = stack_.back();
         const std::string& key = parsed.get_ref<const std::string&>();
         if (!f.keys.insert(key).second)
-          throw Error(
+          throw InputError(
               cat("duplicate key \"", path_with(key), "\" (a JSON object may hold a key once)"),
               where_);
         f.key = key;
@@ -133,14 +140,14 @@ class DuplicateKeyCheck {
 }  // namespace detail
 
 /// Parses JSON text strictly. `where` names the source (a file) in error messages. Malformed text
-/// is an apes::Error giving the line and column; text that ends early says so; a duplicate key
-/// names its dotted path.
+/// is an apes::InputError giving the line and column; text that ends early says so; a duplicate
+/// key names its dotted path; objects and arrays may nest kMaxJsonDepth levels.
 inline nlohmann::json parse_json(std::string_view text, std::string_view where) {
   const std::string place(where);
   if (text.find_first_not_of(" \t\r\n") == std::string_view::npos)
-    throw Error(text.empty() ? "the file is empty, expected JSON"
-                             : "the file holds only white space, expected JSON",
-                place);
+    throw InputError(text.empty() ? "the file is empty, expected JSON"
+                                  : "the file holds only white space, expected JSON",
+                     place);
   try {
     return nlohmann::json::parse(text.begin(), text.end(), detail::DuplicateKeyCheck(place));
   } catch (const nlohmann::json::parse_error& e) {
@@ -149,24 +156,29 @@ inline nlohmann::json parse_json(std::string_view text, std::string_view where) 
     // Ran out of text while a value was still open (not: found extra text after a whole value).
     const bool at_end =
         e.byte >= text.size() && reason.find("; expected end of input") == std::string::npos;
-    throw Error(
+    throw InputError(
         detail::cat(
             at_end ? "truncated JSON: the text ends early at line " : "malformed JSON at line ",
             std::to_string(line), ", column ", std::to_string(column), ": ", reason),
         place);
   } catch (const nlohmann::json::exception& e) {
-    throw Error(detail::cat("cannot read JSON: ", e.what()), place);
+    // Such as a number too large for a double ("number overflow parsing '1e999'"); nlohmann
+    // gives no position for these. Its "[json.exception.<kind>.<id>] " prefix is dropped.
+    std::string_view what = e.what();
+    if (const auto end = what.find("] "); what.starts_with("[json.exception.") && end != what.npos)
+      what.remove_prefix(end + 2);
+    throw InputError(detail::cat("cannot read JSON: ", what), place);
   }
 }
 
-/// Reads and parses a JSON file; see parse_json. A missing or unreadable file is an apes::Error
-/// naming the file.
+/// Reads and parses a JSON file; see parse_json. A missing or unreadable file is an
+/// apes::InputError naming the file.
 inline nlohmann::json read_json(const std::filesystem::path& path) {
   std::error_code ec;
   const auto status = std::filesystem::status(path, ec);
-  if (!std::filesystem::exists(status)) throw Error("no such file", path.string());
+  if (!std::filesystem::exists(status)) throw InputError("no such file", path.string());
   if (std::filesystem::is_directory(status))
-    throw Error("is a folder, expected a JSON file", path.string());
+    throw InputError("is a folder, expected a JSON file", path.string());
   const auto bytes = apes::read_file_bytes(path);
   return parse_json(std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()),
                     path.string());

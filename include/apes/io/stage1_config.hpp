@@ -21,6 +21,9 @@ struct Stage1ConfigFile : Stage1Config {
   explicit Stage1ConfigFile(const Stage1Config& c) : Stage1Config(c) {}
 
   static auto fields() {
+    // Upper bounds far beyond any setting of the paper, so that a typo (an extra zero or two) is
+    // an error instead of an allocation of gigabytes.
+    const in_range kWidths(1, 65536), kBatch(1, 65536), kReplay(1, 1000000);
     using C = Stage1ConfigFile;
     return std::tuple{
         field("preset", &C::preset, "preset the values started from",
@@ -34,17 +37,17 @@ struct Stage1ConfigFile : Stage1Config {
         field("updates_per_iteration", &C::updates_per_iteration,
               "gradient steps after each collection", positive{}),
         field("batch_episodes", &C::batch_episodes, "whole episodes per update (paper 128)",
-              positive{}),
-        field("replay_capacity", &C::replay_capacity, "episodes the replay keeps", positive{}),
+              kBatch),
+        field("replay_capacity", &C::replay_capacity, "episodes the replay keeps", kReplay),
         field("dagger_rate", &C::dagger_rate, "probability of acting with pi (paper 0.1)",
               in_range(0.0, 1.0)),
         field("latents", &C::latents, "K, the categorical latent size (compile-time: 10)",
               one_of{10}),
         field("high_depth", &C::high_depth, "pi^H history depth (compile-time: 24)", one_of{24}),
-        field("high_hidden", &C::high_hidden, "pi^H hidden layer widths", non_empty{}, positive{}),
-        field("low_hidden", &C::low_hidden, "pi^L hidden layer widths", non_empty{}, positive{}),
+        field("high_hidden", &C::high_hidden, "pi^H hidden layer widths", non_empty{}, kWidths),
+        field("low_hidden", &C::low_hidden, "pi^L hidden layer widths", non_empty{}, kWidths),
         field("prior_hidden", &C::prior_hidden, "hidden widths of every prior module", non_empty{},
-              positive{}),
+              kWidths),
         field("low_log_std_min", &C::low_log_std_min, "pi^L log-std lower bound"),
         field("low_log_std_max", &C::low_log_std_max, "pi^L log-std cap (deviation: -3)"),
         field("prior_log_std_min", &C::prior_log_std_min, "own/flat prior log-std lower bound"),
@@ -71,7 +74,10 @@ struct Stage1ConfigFile : Stage1Config {
               "evaluation episodes per source task", positive{}),
         field("kl_eval_episodes", &C::kl_eval_episodes, "episodes the final KLs average over",
               positive{}),
-        field("log_every", &C::log_every, "updates between progress reports", positive{})};
+        field("log_every", &C::log_every, "updates between progress reports", positive{}),
+        field("checkpoint_every", &C::checkpoint_every,
+              "updates between training-state checkpoints (for --resume), 0 = off",
+              non_negative{})};
   }
 };
 

@@ -19,6 +19,9 @@ struct Stage2ConfigFile : Stage2Config {
   explicit Stage2ConfigFile(const Stage2Config& c) : Stage2Config(c) {}
 
   static auto fields() {
+    // Upper bounds far beyond any setting of the paper, so that a typo (an extra zero or two) is
+    // an error instead of an allocation of gigabytes.
+    const in_range kWidths(1, 65536), kBatch(1, 65536), kReplay(1, 1000000);
     using C = Stage2ConfigFile;
     return std::tuple{
         field("preset", &C::preset, "preset the values started from",
@@ -31,14 +34,13 @@ struct Stage2ConfigFile : Stage2Config {
         field("update_every", &C::update_every, "env steps between update rounds", positive{}),
         field("updates_per_round", &C::updates_per_round, "gradient steps per round", positive{}),
         field("batch_episodes", &C::batch_episodes, "whole episodes per update (paper 128)",
-              positive{}),
-        field("replay_capacity", &C::replay_capacity, "episodes the replay keeps", positive{}),
-        field("high_hidden", &C::high_hidden, "the new pi^H's hidden widths", non_empty{},
-              positive{}),
+              kBatch),
+        field("replay_capacity", &C::replay_capacity, "episodes the replay keeps", kReplay),
+        field("high_hidden", &C::high_hidden, "the new pi^H's hidden widths", non_empty{}, kWidths),
         field("low_hidden", &C::low_hidden, "a new pi^L's (or the flat pi's) hidden widths",
-              non_empty{}, positive{}),
+              non_empty{}, kWidths),
         field("critic_hidden", &C::critic_hidden, "the critics' hidden widths", non_empty{},
-              positive{}),
+              kWidths),
         field("low_log_std_min", &C::low_log_std_min, "a new pi^L's log-std lower bound"),
         field("low_log_std_max", &C::low_log_std_max, "a new pi^L's log-std upper bound"),
         field("pretrained_high_level", &C::pretrained_high_level,
@@ -57,6 +59,8 @@ struct Stage2ConfigFile : Stage2Config {
         field("alpha_lr", &C::alpha_lr, "SAC temperature learning rate", in_range(0.0, 1.0)),
         field("grad_clip", &C::grad_clip, "global gradient-norm clip of pi, 0 = off",
               non_negative{}),
+        field("q_grad_clip", &C::q_grad_clip, "global gradient-norm clip of the critics, 0 = off",
+              non_negative{}),
         field("action_clip", &C::action_clip, "|a| clip of stored actions before atanh",
               in_range(0.5, 0.999999)),
         field("eval_every", &C::eval_every, "env steps between learning-curve points", positive{}),
@@ -67,7 +71,10 @@ struct Stage2ConfigFile : Stage2Config {
         field("eval_deterministic", &C::eval_deterministic,
               "evaluate with argmax z and mean actions instead of samples"),
         field("log_every", &C::log_every, "env steps between progress reports and metrics rows",
-              positive{})};
+              positive{}),
+        field("checkpoint_every", &C::checkpoint_every,
+              "env steps between training-state checkpoints (for --resume), 0 = off",
+              non_negative{})};
   }
 };
 

@@ -7,7 +7,7 @@
 //                       "fnv1a64": <64-bit FNV-1a checksum of the data bytes> }, ... ] }
 // Weights are stored bit-exactly. Loading matches parameters by name and checks the format name,
 // the version, every name, shape, data size and checksum before touching the model: on any
-// mismatch it throws apes::Error naming the file and the offending parameter and leaves the
+// mismatch it throws apes::InputError naming the file and the offending parameter and leaves the
 // parameters unchanged. float32 data loads into double parameters and vice versa (converted).
 // Saving is atomic (a temporary file in the same folder, flushed, synced, renamed).
 //
@@ -87,7 +87,7 @@ void check_unique_names(const R& params, std::string_view where) {
 inline const nlohmann::json& field(const nlohmann::json& obj, const char* key,
                                    const std::string& context, std::string_view where) {
   const auto it = obj.find(key);
-  if (it == obj.end()) throw Error(context + " has no \"" + key + "\" field", where);
+  if (it == obj.end()) throw InputError(context + " has no \"" + key + "\" field", where);
   return *it;
 }
 
@@ -95,7 +95,8 @@ inline std::int64_t integer_field(const nlohmann::json& obj, const char* key,
                                   const std::string& context, std::string_view where) {
   const auto& v = field(obj, key, context, where);
   if (!v.is_number_integer())
-    throw Error(context + ": \"" + key + "\" must be an integer, found " + v.type_name(), where);
+    throw InputError(context + ": \"" + key + "\" must be an integer, found " + v.type_name(),
+                     where);
   return v.get<std::int64_t>();
 }
 
@@ -103,9 +104,48 @@ inline const std::string& string_field(const nlohmann::json& obj, const char* ke
                                        const std::string& context, std::string_view where) {
   const auto& v = field(obj, key, context, where);
   if (!v.is_string())
-    throw Error(context + ": \"" + key + "\" must be a string, found " + v.type_name(), where);
+    throw InputError(context + ": \"" + key + "\" must be a string, found " + v.type_name(), where);
   return v.get_ref<const std::string&>();
 }
+
+/// How deeply a parameter file's CBOR may nest (the format itself needs 3 levels plus the meta
+/// object's). nlohmann's CBOR reader recurses once per level, so without a limit a corrupt file of
+/// a few megabytes of nested arrays would overflow the stack.
+inline constexpr std::size_t kMaxCborDepth = 64;
+
+/// A SAX pass that only measures nesting: it stops the read (returns false) once it is deeper
+/// than kMaxCborDepth, before the reader's recursion gets deeper.
+class CborDepthCheck : public nlohmann::json_sax<nlohmann::json> {
+ public:
+  bool too_deep() const { return too_deep_; }
+  bool null() override { return true; }
+  bool boolean(bool) override { return true; }
+  bool number_integer(number_integer_t) override { return true; }
+  bool number_unsigned(number_unsigned_t) override { return true; }
+  bool number_float(number_float_t, const string_t&) override { return true; }
+  bool string(string_t&) override { return true; }
+  bool binary(binary_t&) override { return true; }
+  bool start_object(std::size_t) override { return enter(); }
+  bool key(string_t&) override { return true; }
+  bool end_object() override { return leave(); }
+  bool start_array(std::size_t) override { return enter(); }
+  bool end_array() override { return leave(); }
+  bool parse_error(std::size_t, const std::string&, const nlohmann::json::exception&) override {
+    return false;  // the real read below reports it
+  }
+
+ private:
+  bool enter() {
+    if (++depth_ > kMaxCborDepth) too_deep_ = true;
+    return !too_deep_;
+  }
+  bool leave() {
+    --depth_;
+    return true;
+  }
+  std::size_t depth_ = 0;
+  bool too_deep_ = false;
+};
 
 }  // namespace detail
 
@@ -144,30 +184,31 @@ requires MutableParameterRange<R> nlohmann::json parameters_from_json(const nloh
   using detail::string_field;
   detail::check_unique_names(params, where);
   if (!doc.is_object())
-    throw Error(std::string("not a parameter file: the top level is a ") + doc.type_name() +
-                    ", expected an object",
-                where);
+    throw InputError(std::string("not a parameter file: the top level is a ") + doc.type_name() +
+                         ", expected an object",
+                     where);
   const std::string& format = string_field(doc, "format", "the file", where);
   if (format != kParameterFormat)
-    throw Error("not a parameter file: format is '" + format + "', expected '" +
-                    std::string(kParameterFormat) + "'",
-                where);
+    throw InputError("not a parameter file: format is '" + format + "', expected '" +
+                         std::string(kParameterFormat) + "'",
+                     where);
   const std::int64_t version = integer_field(doc, "version", "the file", where);
   if (version != kParameterFormatVersion)
-    throw Error("unsupported parameter file version " + std::to_string(version) +
-                    " (this build reads version " + std::to_string(kParameterFormatVersion) + ")",
-                where);
+    throw InputError("unsupported parameter file version " + std::to_string(version) +
+                         " (this build reads version " + std::to_string(kParameterFormatVersion) +
+                         ")",
+                     where);
   const auto& list = detail::field(doc, "parameters", "the file", where);
-  if (!list.is_array()) throw Error("\"parameters\" must be an array", where);
+  if (!list.is_array()) throw InputError("\"parameters\" must be an array", where);
 
   std::map<std::string, const nlohmann::json*, std::less<>> by_name;
   for (std::size_t i = 0; i < list.size(); ++i) {
     const auto& e = list[i];
     const std::string context = "parameter entry " + std::to_string(i);
-    if (!e.is_object()) throw Error(context + " is not an object", where);
+    if (!e.is_object()) throw InputError(context + " is not an object", where);
     const std::string& name = string_field(e, "name", context, where);
     if (!by_name.emplace(name, &e).second)
-      throw Error("the file holds parameter '" + name + "' twice", where);
+      throw InputError("the file holds parameter '" + name + "' twice", where);
   }
 
   // Decode everything first; commit only when every parameter checked out.
@@ -176,16 +217,16 @@ requires MutableParameterRange<R> nlohmann::json parameters_from_json(const nloh
   for (const auto* p : params) {
     const auto it = by_name.find(p->name);
     if (it == by_name.end())
-      throw Error("parameter '" + p->name + "' is missing from the file", where);
+      throw InputError("parameter '" + p->name + "' is missing from the file", where);
     const nlohmann::json& e = *it->second;
     const std::string context = "parameter '" + p->name + "'";
     const std::int64_t rows = integer_field(e, "rows", context, where);
     const std::int64_t cols = integer_field(e, "cols", context, where);
     if (rows != p->rows() || cols != p->cols())
-      throw Error(context + " has shape " + std::to_string(rows) + "x" + std::to_string(cols) +
-                      " in the file, the model expects " + std::to_string(p->rows()) + "x" +
-                      std::to_string(p->cols()),
-                  where);
+      throw InputError(context + " has shape " + std::to_string(rows) + "x" + std::to_string(cols) +
+                           " in the file, the model expects " + std::to_string(p->rows()) + "x" +
+                           std::to_string(p->cols()),
+                       where);
     const std::string& dtype = string_field(e, "dtype", context, where);
     std::size_t width = 0;
     if (dtype == "float32") {
@@ -193,22 +234,23 @@ requires MutableParameterRange<R> nlohmann::json parameters_from_json(const nloh
     } else if (dtype == "float64") {
       width = 8;
     } else {
-      throw Error(context + " has unknown dtype '" + dtype + "' (expected float32 or float64)",
-                  where);
+      throw InputError(context + " has unknown dtype '" + dtype + "' (expected float32 or float64)",
+                       where);
     }
     const auto& data = detail::field(e, "data", context, where);
     if (!data.is_binary())
-      throw Error(context + ": \"data\" must be a byte string, found " + data.type_name(), where);
+      throw InputError(context + ": \"data\" must be a byte string, found " + data.type_name(),
+                       where);
     const auto& bytes = data.get_binary();
     const std::size_t expected = static_cast<std::size_t>(rows * cols) * width;
     if (bytes.size() != expected)
-      throw Error(context + " holds " + std::to_string(bytes.size()) + " bytes of data, expected " +
-                      std::to_string(expected),
-                  where);
+      throw InputError(context + " holds " + std::to_string(bytes.size()) +
+                           " bytes of data, expected " + std::to_string(expected),
+                       where);
     const auto& sum = detail::field(e, "fnv1a64", context, where);
     if (!sum.is_number_unsigned() ||
         sum.get<std::uint64_t>() != apes::fnv1a64({bytes.data(), bytes.size()}))
-      throw Error(context + ": data checksum mismatch (the file is corrupt)", where);
+      throw InputError(context + ": data checksum mismatch (the file is corrupt)", where);
     Matrix<S> m(p->rows(), p->cols());
     if (width == 4)
       detail::from_bytes<float>({bytes.data(), bytes.size()}, m);
@@ -218,7 +260,7 @@ requires MutableParameterRange<R> nlohmann::json parameters_from_json(const nloh
     by_name.erase(it);
   }
   if (!by_name.empty())
-    throw Error(
+    throw InputError(
         "the file holds parameter '" + by_name.begin()->first + "' that the model does not have",
         where);
   std::size_t i = 0;
@@ -234,27 +276,37 @@ std::vector<std::uint8_t> parameters_to_cbor(
   return nlohmann::json::to_cbor(parameters_to_json(params, meta));
 }
 
-/// Parses CBOR bytes (strictly; a truncated or corrupt input is an apes::Error naming `where`)
+/// Parses CBOR bytes (strictly; a truncated, corrupt or absurdly nested input is an
+/// apes::InputError naming `where`)
 /// and loads them into `params`. Returns the stored "meta" object.
 template <class R>
 requires MutableParameterRange<R> nlohmann::json parameters_from_cbor(
     std::span<const std::uint8_t> bytes, R&& params, std::string_view where) {
   nlohmann::json doc;
   try {
+    detail::CborDepthCheck depth;
+    nlohmann::json::sax_parse(bytes.begin(), bytes.end(), &depth,
+                              nlohmann::json::input_format_t::cbor,
+                              /*strict=*/true);
+    if (depth.too_deep())
+      throw InputError("not a valid parameter file (corrupt CBOR: nested deeper than " +
+                           std::to_string(detail::kMaxCborDepth) + " levels)",
+                       where);
     doc = nlohmann::json::from_cbor(bytes.begin(), bytes.end(), /*strict=*/true,
                                     /*allow_exceptions=*/false,
                                     nlohmann::json::cbor_tag_handler_t::error);
   } catch (const nlohmann::json::exception& e) {
-    throw Error(std::string("not a valid parameter file (corrupt CBOR: ") + e.what() + ")", where);
+    throw InputError(std::string("not a valid parameter file (corrupt CBOR: ") + e.what() + ")",
+                     where);
   } catch (const std::bad_alloc&) {
-    throw Error("not a valid parameter file (corrupt CBOR: an impossible size)", where);
+    throw InputError("not a valid parameter file (corrupt CBOR: an impossible size)", where);
   } catch (const std::length_error&) {
-    throw Error("not a valid parameter file (corrupt CBOR: an impossible size)", where);
+    throw InputError("not a valid parameter file (corrupt CBOR: an impossible size)", where);
   }
   if (doc.is_discarded())
-    throw Error(bytes.empty() ? "not a valid parameter file (the file is empty)"
-                              : "not a valid parameter file (truncated or corrupt CBOR)",
-                where);
+    throw InputError(bytes.empty() ? "not a valid parameter file (the file is empty)"
+                                   : "not a valid parameter file (truncated or corrupt CBOR)",
+                     where);
   return parameters_from_json(doc, params, where);
 }
 
