@@ -2,12 +2,14 @@
 // prior of the ablation in one run (section 4.1, appendix A).
 //
 //   apes bc --env corridor --preset quick|paper|smoke --seed S --out DIR [--config FILE]
-//           [--set key=value ...]
+//           [--set key=value ...] [--resume]
 //
-// Writes DIR/config.json (every hyperparameter used), DIR/checkpoint/ (pi_h, pi_l and every prior
-// in nn's checked parameter format), DIR/result.json and DIR/attention.json (the APES mask per
-// flattened input dimension), shows progress while training and prints a result table.
+// Writes DIR/config.json (every hyperparameter used), DIR/state/ (the training state every
+// checkpoint_every updates, for --resume: resume.hpp), DIR/checkpoint/ (pi_h, pi_l and every prior
+// in nn's checked parameter format), DIR/attention.json (the APES mask per flattened input
+// dimension) and, last, DIR/result.json; shows progress while training and prints a result table.
 #include <CLI/CLI.hpp>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
@@ -25,6 +27,7 @@
 #include "apes/io/stage1_config.hpp"
 #include "apes/methods.hpp"
 #include "command.hpp"
+#include "resume.hpp"
 #include "stages.hpp"
 
 namespace apes::cli {
@@ -44,6 +47,8 @@ constexpr PaperRow kTable4[] = {{"apes", 0.16, 0.26},
                                 {"apes-h10", 0.12, 1.78},
                                 {"apes-h1", 0.22, 0.78},
                                 {"apes-s", 0.81, 0.70}};
+
+const io::CheckpointKind kStage1State{"apes.stage1-state", 1, "corridor"};
 
 const PaperRow* paper_row(const std::string& name) {
   for (const auto& r : kTable4)
@@ -91,29 +96,57 @@ int run_bc(const BcOptions& o) {
   if (o.out.empty()) throw UsageError("--out DIR is required");
   const io::Stage1ConfigFile cfg = make_config(o);
   const std::filesystem::path out(o.out);
-  std::filesystem::create_directories(out);
-  io::save_config(out / "config.json", cfg);
+  // The trainer is built from the command's config either way (same initial weights); a resumed
+  // run then replaces its whole state with the saved one.
+  auto trainer = std::make_unique<CorridorTrainer>(cfg);
+  if (o.resume) {
+    check_same(out, "config.json", io::to_json(cfg));
+    if (finished(out, "bc")) return 0;
+    const io::Checkpoint state = open_state(out, kStage1State);
+    try {
+      trainer->load_state(state);
+    } catch (const Error& e) {
+      throw UsageError(std::string("--resume: cannot load the training state: ") + e.what());
+    }
+    std::fprintf(stderr, "stage 1: resuming at update %lld of %lld from %s\n",
+                 static_cast<long long>(trainer->updates()),
+                 static_cast<long long>(cfg.total_updates()),
+                 (out / kStateFolder).string().c_str());
+  } else {
+    start_fresh(out);
+    io::save_config(out / "config.json", cfg);
+  }
 
-  CorridorTrainer trainer(cfg);
   const std::int64_t total = cfg.total_updates();
   io::ProgressOptions po;
   po.label = "stage 1";
   po.unit = "updates";
   io::Progress progress(total, po);
-  trainer.train([&](const Stage1Progress& p) {
-    progress.set("nll", p.losses->nll);
-    const auto names = CorridorTrainer::prior_names();
-    for (std::size_t i = 0; i < names.size(); ++i)
-      if (names[i] == "apes" || names[i] == "apes-h20" || names[i] == "apes-s")
-        progress.set(std::string("kl_") + std::string(names[i]), p.losses->prior_kl[i]);
-    progress.set("H(m)", p.losses->mask_entropy_log10[0]);
-    progress.update(p.update);
-  });
+  try {
+    trainer->train(
+        [&](const Stage1Progress& p) {
+          progress.set("nll", p.losses->nll);
+          const auto names = CorridorTrainer::prior_names();
+          for (std::size_t i = 0; i < names.size(); ++i)
+            if (names[i] == "apes" || names[i] == "apes-h20" || names[i] == "apes-s")
+              progress.set(std::string("kl_") + std::string(names[i]), p.losses->prior_kl[i]);
+          progress.set("H(m)", p.losses->mask_entropy_log10[0]);
+          progress.update(p.update);
+        },
+        [&] {
+          write_state(out, kStage1State, *trainer,
+                      {{"updates", trainer->updates()}, {"episodes", trainer->replay().added()}});
+          if (o.inject_nan > 0 && trainer->updates() >= o.inject_nan)
+            trainer->prior<0>().parameters().back()->value(0, 0) = NAN;  // APES's logit bias
+        });
+  } catch (const Error& e) {
+    throw fault_with_state(e, out);
+  }
   progress.finish();
 
   std::fprintf(stderr, "evaluating ...\n");
-  const Stage1Result r = trainer.evaluate();
-  trainer.save_checkpoint(out / "checkpoint");
+  const Stage1Result r = trainer->evaluate();
+  trainer->save_checkpoint(out / "checkpoint");
 
   nlohmann::json result;
   result["env"] = o.env;
@@ -134,7 +167,6 @@ int run_bc(const BcOptions& o) {
   result["updates"] = r.updates;
   result["episodes"] = r.episodes;
   result["train_seconds"] = r.train_seconds;
-  io::write_json(out / "result.json", result);
 
   nlohmann::json att;
   att["method"] = "apes";
@@ -142,7 +174,7 @@ int run_bc(const BcOptions& o) {
   att["entropy_log10"] = r.priors.front().mask_entropy_log10;
   att["value"] = "weight = exp(l_i - max l) (the factor applied), probability = softmax(l)_i";
   nlohmann::json dims = nlohmann::json::array();
-  for (const MaskValue& m : trainer.attention("apes"))
+  for (const MaskValue& m : trainer->attention("apes"))
     dims.push_back({{"kind", part_name(m.dim.part)},
                     {"component", m.dim.component},
                     {"lag", m.dim.lag},
@@ -150,6 +182,7 @@ int run_bc(const BcOptions& o) {
                     {"probability", m.probability}});
   att["dims"] = dims;
   io::write_json(out / "attention.json", att);
+  io::write_json(out / "result.json", result);  // last: its presence marks a finished run
 
   io::Table table({{"prior", 0},
                    {"KL level", 0},
@@ -191,11 +224,19 @@ void setup_bc(CLI::App& app, Outcome& outcome) {
   cmd->add_option("--config", opt->config,
                   "JSON file overlaid on the preset (strict keys; see DIR/config.json)");
   cmd->add_option("--set", opt->overrides, "Override one key: --set lr=1e-3 (repeatable)");
+  cmd->add_flag("--resume", opt->resume,
+                "Continue the interrupted run in DIR from its last training state (give the "
+                "run's original options; the result is bit-identical to an uninterrupted run)");
+  // Testing only (hidden): poison a weight of the APES prior with NaN right after the first
+  // training-state checkpoint at or after this update, to exercise the numerical-fault stop.
+  cmd->add_option("--inject-nan", opt->inject_nan)->group("");
   cmd->footer(
       "Examples:\n"
       "  apes bc --env corridor --preset quick --seed 0 --out runs/bc-quick\n"
       "  apes bc --env corridor --preset smoke --out /tmp/bc --set episodes=64\n"
-      "Writes DIR/config.json, DIR/checkpoint/, DIR/result.json and DIR/attention.json.");
+      "  apes bc --env corridor --preset quick --seed 0 --out runs/bc-quick --resume\n"
+      "Writes DIR/config.json, DIR/state/, DIR/checkpoint/, DIR/attention.json and, last,\n"
+      "DIR/result.json.");
   cmd->callback([opt, &outcome] { run("bc", outcome, [&] { return run_bc(*opt); }); });
 }
 

@@ -17,6 +17,8 @@ struct BcOptions {
   std::string out;
   std::string config;
   std::vector<std::string> overrides;
+  bool resume = false;          // continue the interrupted run in o.out (resume.hpp)
+  std::int64_t inject_nan = 0;  // testing: poison a prior after the checkpoint at this update
 };
 
 /// Stage 1 into o.out (config.json, checkpoint/, result.json, attention.json); prints a table.
@@ -34,7 +36,9 @@ struct TransferOptions {
   std::string config;
   std::vector<std::string> overrides;
   bool pretrained_high_level = false;  // Table 5: pi^H starts from stage 1's
-  bool quiet_table = false;  // `apes run` prints one table for all methods
+  bool quiet_table = false;            // `apes run` prints one table for all methods
+  bool resume = false;                 // continue the interrupted run in o.out (resume.hpp)
+  std::int64_t inject_nan = 0;  // testing: poison a critic after the checkpoint at this env step
 };
 
 /// Stage 2 into o.out (config.json, metrics.csv, checkpoint/, result.json); returns result.json.

@@ -3,10 +3,13 @@
 //
 //   apes transfer --env corridor --task sparse-2|semi-sparse-4 --method NAME [--from BCDIR]
 //                 --preset quick|paper|smoke --seed S --out DIR [--config FILE] [--set k=v ...]
+//                 [--resume]
 //
-// Writes DIR/config.json (every hyperparameter used, with the method and the stage-1 run),
-// DIR/metrics.csv (one row every log_every env steps, flushed as it trains), DIR/checkpoint/
-// and DIR/result.json; shows progress and prints the result beside the paper's.
+// Writes DIR/config.json (every hyperparameter used) and DIR/run.json (the method, the task and
+// the stage-1 run), DIR/metrics.csv (one row every log_every env steps, flushed as it trains),
+// DIR/state/ (the training state every checkpoint_every env steps, for --resume: resume.hpp),
+// DIR/checkpoint/ and, last, DIR/result.json; shows progress and prints the result beside the
+// paper's.
 #include <CLI/CLI.hpp>
 #include <cmath>
 #include <cstdint>
@@ -16,6 +19,7 @@
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -29,12 +33,15 @@
 #include "apes/methods.hpp"
 #include "command.hpp"
 #include "environments.hpp"
+#include "resume.hpp"
 #include "stages.hpp"
 
 namespace apes::cli {
 namespace {
 
 using E = CorridorMaze<>;
+
+const io::CheckpointKind kStage2State{"apes.stage2-state", 1, "corridor"};
 
 // The paper's Table 2 (CorridorMaze columns) and Table 3: mean and std over 7 seeds.
 struct PaperRow {
@@ -89,15 +96,31 @@ Stage1Modules stage1_modules(const std::filesystem::path& dir) {
   return Stage1Modules::of(c, dir / "checkpoint");
 }
 
-/// metrics.csv: a header, then one flushed row per progress report.
+/// metrics.csv: a header, then one flushed row per progress report. A resumed run keeps the
+/// first `keep` bytes (what the file held at the training-state checkpoint) and appends.
 class Metrics {
  public:
-  explicit Metrics(const std::filesystem::path& path) : out_(path, std::ios::trunc) {
-    if (!out_) throw Error("cannot write " + path.string(), "apes transfer");
-    out_ << "env_steps,updates,episodes,seconds,train_return,eval_return,critic_loss,q_mean,"
-            "kl_prior,kl_uniform,alpha,ratio_mean,target_mean\n";
-    out_.flush();
+  explicit Metrics(const std::filesystem::path& path, std::optional<std::uintmax_t> keep = {}) {
+    if (keep) {
+      std::error_code ec;
+      std::filesystem::resize_file(path, *keep, ec);
+      if (ec)
+        throw Error("cannot cut the file back to the checkpoint: " + ec.message(), path.string());
+      out_.open(path, std::ios::app);
+    } else {
+      out_.open(path, std::ios::trunc);
+    }
+    if (!out_) throw Error("cannot write the file", path.string());
+    if (keep) {
+      bytes_ = *keep;
+    } else {
+      write(
+          "env_steps,updates,episodes,seconds,train_return,eval_return,critic_loss,q_mean,"
+          "kl_prior,kl_uniform,alpha,ratio_mean,target_mean\n");
+    }
   }
+  /// The bytes the file holds (every row is flushed).
+  std::uintmax_t bytes() const { return bytes_; }
   void row(const Stage2Progress& p) {
     const Stage2Losses& l = *p.losses;
     char buf[512];
@@ -106,12 +129,17 @@ class Metrics {
         static_cast<long long>(p.env_steps), static_cast<long long>(p.updates),
         static_cast<long long>(p.episodes), p.seconds, p.train_return, p.eval_return, l.critic,
         l.q_mean, l.kl_prior, l.kl_uniform, l.alpha, l.ratio_mean, l.target_mean);
-    out_ << buf;
-    out_.flush();
+    write(buf);
   }
 
  private:
+  void write(const std::string& text) {
+    out_ << text;
+    out_.flush();
+    bytes_ += text.size();
+  }
   std::ofstream out_;
+  std::uintmax_t bytes_ = 0;
 };
 
 template <class M>
@@ -131,28 +159,60 @@ nlohmann::json transfer(const TransferOptions& o) {
     modules = stage1_modules(o.from);
   }
   const std::filesystem::path out(o.out);
-  std::filesystem::create_directories(out);
-  io::save_config(out / "config.json", cfg);
-  nlohmann::json run_info = {{"method", o.method},
-                             {"env", o.env},
-                             {"task", o.task},
-                             {"from", needs_stage1 ? o.from : std::string()}};
-  io::write_json(out / "run.json", run_info);
-
+  const nlohmann::json run_info = {{"method", o.method},
+                                   {"env", o.env},
+                                   {"task", o.task},
+                                   {"from", needs_stage1 ? o.from : std::string()}};
+  // The trainer is built from the command's options either way (the same construction); a
+  // resumed run then replaces its whole state with the saved one.
   methods::Transfer<E, M> trainer(cfg, E::transfer_task(o.task), needs_stage1 ? &modules : nullptr);
-  Metrics metrics(out / "metrics.csv");
+  std::optional<std::uintmax_t> metrics_kept;
+  if (o.resume) {
+    check_same(out, "config.json", io::to_json(cfg));
+    check_same(out, "run.json", run_info);
+    if (finished(out, "transfer")) return io::read_json(out / "result.json");
+    const io::Checkpoint state = open_state(out, kStage2State);
+    try {
+      trainer.load_state(state);
+      metrics_kept = state.info().at("metrics_bytes").get<std::uintmax_t>();
+    } catch (const std::exception& e) {
+      throw UsageError(std::string("--resume: cannot load the training state: ") + e.what());
+    }
+    std::fprintf(stderr, "stage 2: resuming at env step %lld of %lld from %s\n",
+                 static_cast<long long>(trainer.env_steps()), static_cast<long long>(cfg.env_steps),
+                 (out / kStateFolder).string().c_str());
+  } else {
+    start_fresh(out);
+    io::save_config(out / "config.json", cfg);
+    io::write_json(out / "run.json", run_info);
+  }
+
+  Metrics metrics(out / "metrics.csv", metrics_kept);
   io::ProgressOptions po;
   po.label = "stage 2 " + o.method;
   po.unit = "env steps";
   io::Progress progress(cfg.env_steps, po);
-  trainer.train([&](const Stage2Progress& p) {
-    metrics.row(p);
-    progress.set("return", p.train_return);
-    if (std::isfinite(p.eval_return)) progress.set("eval", p.eval_return);
-    progress.set("Q", p.losses->q_mean);
-    if (methods::has_prior_v<M>) progress.set("kl0", p.losses->kl_prior);
-    progress.update(p.env_steps);
-  });
+  try {
+    trainer.train(
+        [&](const Stage2Progress& p) {
+          metrics.row(p);
+          progress.set("return", p.train_return);
+          if (std::isfinite(p.eval_return)) progress.set("eval", p.eval_return);
+          progress.set("Q", p.losses->q_mean);
+          if (methods::has_prior_v<M>) progress.set("kl0", p.losses->kl_prior);
+          progress.update(p.env_steps);
+        },
+        [&] {
+          write_state(out, kStage2State, trainer,
+                      {{"env_steps", trainer.env_steps()},
+                       {"updates", trainer.updates()},
+                       {"metrics_bytes", metrics.bytes()}});
+          if (o.inject_nan > 0 && trainer.env_steps() >= o.inject_nan)
+            trainer.critic().online(0).parameters().back()->value(0, 0) = NAN;  // Q_1's bias
+        });
+  } catch (const Error& e) {
+    throw fault_with_state(e, out);
+  }
   progress.finish();
   const Stage2Result r = trainer.result();
   trainer.save_checkpoint(out / "checkpoint");
@@ -217,13 +277,21 @@ void setup_transfer(CLI::App& app, Outcome& outcome) {
                 "Start pi^H from the stage-1 run's pi^H and train it (Table 5, covariate shift)");
   cmd->add_option("--config", opt->config, "JSON file overlaid on the preset (strict keys)");
   cmd->add_option("--set", opt->overrides, "Override one key: --set q_lr=1e-4 (repeatable)");
+  cmd->add_flag("--resume", opt->resume,
+                "Continue the interrupted run in DIR from its last training state (give the "
+                "run's original options; the result is bit-identical to an uninterrupted run)");
+  // Testing only (hidden): poison a critic weight with NaN right after the first training-state
+  // checkpoint at or after this env step, to exercise the numerical-fault stop.
+  cmd->add_option("--inject-nan", opt->inject_nan)->group("");
   cmd->footer(
       "Examples:\n"
       "  apes bc --env corridor --preset quick --seed 0 --out runs/bc\n"
       "  apes transfer --env corridor --task sparse-2 --method apes --from runs/bc "
       "--preset quick --seed 0 --out runs/apes-s2\n"
       "  apes transfer --task semi-sparse-4 --method rec-sac --preset quick --out runs/rs\n"
-      "Writes DIR/config.json, DIR/run.json, DIR/metrics.csv, DIR/checkpoint/, DIR/result.json.");
+      "  (an interrupted run: the same command with --resume)\n"
+      "Writes DIR/config.json, DIR/run.json, DIR/metrics.csv, DIR/state/, DIR/checkpoint/ and,\n"
+      "last, DIR/result.json.");
   cmd->callback([opt, &outcome] {
     run("transfer", outcome, [&] {
       run_transfer(*opt);

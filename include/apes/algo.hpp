@@ -8,3 +8,4 @@
 #include "apes/algo/sac.hpp"
 #include "apes/algo/stage2.hpp"
 #include "apes/algo/stage2_config.hpp"
+#include "apes/algo/training_state.hpp"

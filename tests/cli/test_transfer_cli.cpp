@@ -73,19 +73,23 @@ TEST_CASE("apes run does both stages and prints APES beside a baseline and the p
   std::filesystem::remove_all(dir);
 }
 
-TEST_CASE("apes transfer gives the same result twice for a seed") {
-  const auto a = scratch("transfer-a"), b = scratch("transfer-b");
+TEST_CASE("apes transfer gives a bit-identical result.json for a seed and another for another") {
+  const auto a = scratch("transfer-a"), b = scratch("transfer-b"), c = scratch("transfer-c");
   const std::string args =
-      "transfer --task semi-sparse-4 --method apes-h1 --preset smoke "
-      "--seed 3 --from '" +
-      bc_run().string() + "' --out ";
-  REQUIRE(cli(args + "'" + a.string() + "'").code == 0);
-  REQUIRE(cli(args + "'" + b.string() + "'").code == 0);
-  auto ra = read_json(a / "result.json"), rb = read_json(b / "result.json");
-  CHECK(ra.at("return_mean") == rb.at("return_mean"));
-  CHECK(ra.at("curve") == rb.at("curve"));
-  std::filesystem::remove_all(a);
-  std::filesystem::remove_all(b);
+      "transfer --task semi-sparse-4 --method apes-h1 --preset smoke --from '" + bc_run().string() +
+      "' --out ";
+  REQUIRE(cli(args + "'" + a.string() + "' --seed 3").code == 0);
+  REQUIRE(cli(args + "'" + b.string() + "' --seed 3").code == 0);
+  REQUIRE(cli(args + "'" + c.string() + "' --seed 4").code == 0);
+  auto ra = read_json(a / "result.json"), rb = read_json(b / "result.json"),
+       rc = read_json(c / "result.json");
+  // Everything but the wall-clock time, bit for bit (JSON keeps every double exactly).
+  CHECK(apes::test::without_wall_clock(ra) == apes::test::without_wall_clock(rb));
+  CHECK(apes::test::metrics_without_seconds(a / "metrics.csv") ==
+        apes::test::metrics_without_seconds(b / "metrics.csv"));
+  CHECK(apes::test::metrics_without_seconds(a / "metrics.csv") !=
+        apes::test::metrics_without_seconds(c / "metrics.csv"));
+  for (const auto& d : {a, b, c}) std::filesystem::remove_all(d);
 }
 
 TEST_CASE("apes transfer answers bad input with exit code 2 and writes nothing") {

@@ -1,8 +1,13 @@
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <cstdint>
 #include <filesystem>
+#include <map>
 #include <nlohmann/json.hpp>
+#include <span>
 #include <string>
+#include <string_view>
+#include <vector>
 
 #include "apes/algo.hpp"
 #include "apes/env/corridor_maze.hpp"
@@ -147,4 +152,60 @@ TEST_CASE("the attention mask stays uniform until its delay has passed") {
   Trainer b(c);
   b.train();
   CHECK(b.prior<0>().mask_entropy_log10() < std::log10(140.0) - 1e-3);
+}
+
+TEST_CASE("a non-finite prior loss stops stage 1 naming the prior, the loss and the update") {
+  Trainer t(tiny(5));
+  t.collect(8);
+  t.update();
+  const std::string name(Trainer::prior_names()[1]);
+  t.prior<1>().parameters().back()->value(0, 0) = NAN;
+  CHECK_THROWS_WITH(t.update(),
+                    Catch::Contains("numerical fault in prior " + name + ": KL = nan") &&
+                        Catch::Contains("at update 2 (after 8 episodes)"));
+}
+
+TEST_CASE("a stage 1 trainer restored from its training state continues bit-identically") {
+  // A writer and reader in memory with io::CheckpointWriter's and io::Checkpoint's interface.
+  struct Store {
+    std::map<std::string, std::vector<std::uint8_t>, std::less<>> bytes;
+    std::map<std::string, nlohmann::json, std::less<>> json;
+    void add_parameters(std::string_view n, const apes::nn::ParameterList<apes::Real>& p,
+                        const nlohmann::json& meta) {
+      bytes[std::string(n)] = apes::nn::parameters_to_cbor(p, meta);
+    }
+    void add_json(std::string_view n, const nlohmann::json& j) { json[std::string(n)] = j; }
+    void add_bytes(std::string_view n, std::span<const std::uint8_t> b) {
+      bytes[std::string(n)].assign(b.begin(), b.end());
+    }
+    void load_parameters(std::string_view n, apes::nn::ParameterList<apes::Real>& p) const {
+      apes::nn::parameters_from_cbor(bytes.find(n)->second, p, n);
+    }
+    nlohmann::json read_json(std::string_view n) const { return json.find(n)->second; }
+    std::vector<std::uint8_t> read_bytes(std::string_view n) const { return bytes.find(n)->second; }
+  };
+  apes::Stage1Config c = tiny(6);
+  c.checkpoint_every = 4;
+  Trainer whole(c), cut(c);
+  whole.train();
+  Store store;
+  int checkpoints = 0;
+  struct Stop {};
+  try {
+    cut.train({}, [&] {
+      store = Store{};
+      cut.save_state(store);
+      if (++checkpoints == 2) throw Stop{};
+    });
+  } catch (const Stop&) {
+  }
+  CHECK(cut.updates() == 8);
+  Trainer resumed(c);  // the run's config (its evaluation streams derive from the seed)
+  resumed.load_state(store);
+  resumed.train();
+  const auto a = whole.evaluate(), b = resumed.evaluate();
+  CHECK(a.final_nll == b.final_nll);
+  for (std::size_t i = 0; i < a.priors.size(); ++i) CHECK(a.priors[i].kl == b.priors[i].kl);
+  CHECK(a.policy_return_mean == b.policy_return_mean);
+  CHECK(resumed.updates() == whole.updates());
 }

@@ -136,3 +136,25 @@ TEST_CASE("latent_q equals full forward passes at each action") {
     }
   }
 }
+
+TEST_CASE(
+    "A non-finite critic loss skips the step, and the gradient norm is reported and clipped") {
+  apes::Rng rng(13);
+  DoubleCritic<float> critic(4, 1, CriticConfig{.hidden = {8}, .lr = 1e-2, .grad_clip = 1e-3}, rng);
+  const M xa = chain_inputs(), mask = M::Ones(4, 1);
+  M y = M::Constant(4, 1, 100.0f);
+  critic.update(xa, y, mask);
+  const double norm = critic.last_grad_norm();
+  CHECK(std::isfinite(norm));
+  CHECK(norm > 1e-3);  // the norm before clipping
+  double clipped = 0;  // the gradients the step used: clipped to 1e-3
+  for (const auto* p : critic.parameters()) clipped += p->grad.cast<double>().squaredNorm();
+  CHECK(std::sqrt(clipped) == Approx(1e-3).epsilon(1e-3));
+  const M before = critic.online(0).parameters().front()->value;
+  const auto steps = critic.optimizer().steps();
+  y(0, 0) = NAN;
+  CHECK(std::isnan(critic.update(xa, y, mask)));
+  CHECK(std::isnan(critic.last_grad_norm()));
+  CHECK(critic.optimizer().steps() == steps);  // no step
+  CHECK((critic.online(0).parameters().front()->value - before).cwiseAbs().maxCoeff() == 0);
+}

@@ -10,7 +10,9 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <string>
+#include <vector>
 
 namespace apes::test {
 
@@ -37,6 +39,31 @@ inline Run run_apes(const char* exe, const std::string& args, const std::string&
 inline nlohmann::json read_json(const std::filesystem::path& p) {
   std::ifstream in(p);
   return nlohmann::json::parse(in);
+}
+
+/// A result.json without its wall-clock fields (stage 1's train_seconds, stage 2's
+/// wall_seconds): what two runs with the same seed must agree on bit for bit.
+inline nlohmann::json without_wall_clock(nlohmann::json result) {
+  result.erase("train_seconds");
+  result.erase("wall_seconds");
+  return result;
+}
+
+/// stage 2's metrics.csv without its wall-clock column (seconds, the 4th), one string per row.
+inline std::vector<std::string> metrics_without_seconds(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  std::vector<std::string> rows;
+  for (std::string line; std::getline(in, line);) {
+    std::vector<std::string> cells;
+    std::stringstream s(line);
+    for (std::string c; std::getline(s, c, ',');) cells.push_back(c);
+    REQUIRE(cells.size() == 13);
+    cells.erase(cells.begin() + 3);
+    std::string row;
+    for (const auto& c : cells) row += c + ",";
+    rows.push_back(row);
+  }
+  return rows;
 }
 
 /// A fresh, empty scratch directory under the temporary directory.

@@ -13,6 +13,7 @@
 #pragma once
 
 #include <array>
+#include <cmath>
 #include <cstddef>
 #include <span>
 #include <string>
@@ -25,6 +26,7 @@
 #include "apes/core/rng.hpp"
 #include "apes/core/types.hpp"
 #include "apes/nn/adam.hpp"
+#include "apes/nn/clip.hpp"
 #include "apes/nn/mlp.hpp"
 #include "apes/nn/polyak.hpp"
 
@@ -34,6 +36,7 @@ struct CriticConfig {
   std::vector<Index> hidden = {512, 512};  // appendix D: the feedforward module (512, 512)
   double lr = 3e-4;                        // appendix D.3: Q learning rate
   double tau = 5e-3;                       // the Q update rate (Polyak)
+  double grad_clip = 0;                    // global gradient-norm clip of both critics, 0 = off
 };
 
 template <class S>
@@ -71,6 +74,10 @@ class DoubleCritic {
   nn::Mlp<S>& target(std::size_t i) { return target_[i]; }
   /// Both online networks' parameters (the optimiser's list).
   const nn::ParameterList<S>& parameters() const { return params_; }
+  /// The online networks' optimiser (its state goes into training checkpoints).
+  nn::Adam<S>& optimizer() { return opt_; }
+  /// The global gradient norm of the last update() (before clipping).
+  double last_grad_norm() const { return grad_norm_; }
 
   /// Online Q_1, Q_2 (n x 1 each) on `tape` for xa = [input, action] (n x (input + action)).
   /// Gradients reach the critic's parameters and xa; the caller zeroes parameter gradients.
@@ -136,7 +143,8 @@ class DoubleCritic {
   /// One Adam step of both online critics towards y with the validity mask (y and mask hold
   /// one entry per row of xa, in any shape with xa.rows() entries, read row-major). Returns the
   /// loss sum_i masked_mean((Q_i - y)^2) / 2 before the step. Targets are not moved; call
-  /// update_targets() afterwards.
+  /// update_targets() afterwards. A non-finite loss or gradient norm (last_grad_norm()) skips
+  /// the step, so the caller can stop with the networks as they were.
   S update(const Matrix<S>& xa, const Matrix<S>& y, const Matrix<S>& mask) {
     check(xa.cols() == input_dim_ + action_dim_, "DoubleCritic::update: xa has the wrong width");
     check(y.size() == xa.rows() && mask.size() == xa.rows(),
@@ -152,8 +160,11 @@ class DoubleCritic {
                        ad::masked_mean(ad::square(q[1] - target), mask_)) *
                       S(0.5);
     tape_.backward(loss);
-    opt_.step(params_);
-    return loss.value()(0, 0);
+    const S value = loss.value()(0, 0);
+    grad_norm_ = config_.grad_clip > 0 ? nn::clip_grad_norm(params_, config_.grad_clip)
+                                       : nn::grad_norm(params_);
+    if (std::isfinite(value) && std::isfinite(grad_norm_)) opt_.step(params_);
+    return value;
   }
 
   /// Q'_i <- (1 - tau) Q'_i + tau Q_i.
@@ -183,6 +194,7 @@ class DoubleCritic {
   ad::Tape<S> tape_;
   std::array<nn::MlpWorkspace<S>, 2> ws_;
   Matrix<S> y_, mask_, hx_, h_, h2_;
+  double grad_norm_ = 0;
 };
 
 /// The double-Q Retrace target: the element-wise minimum of the Retrace targets computed with

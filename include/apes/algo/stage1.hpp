@@ -40,6 +40,7 @@
 #include <vector>
 
 #include "apes/algo/stage1_config.hpp"
+#include "apes/algo/training_state.hpp"
 #include "apes/autodiff.hpp"
 #include "apes/core/error.hpp"
 #include "apes/core/rng.hpp"
@@ -121,6 +122,7 @@ class Stage1 {
   using Observation = typename E::Observation;
   using Action = typename E::Action;
   using Callback = std::function<void(const Stage1Progress&)>;
+  using Checkpoint = std::function<void()>;
 
   explicit Stage1(const Stage1Config& config)
       : config_(checked(config)),
@@ -179,12 +181,20 @@ class Stage1 {
   }
 
   /// Collects and updates as the configuration says; `callback` sees progress every log_every
-  /// updates and after the last one.
-  void train(const Callback& callback = {}) {
+  /// updates and after the last one. `checkpoint` is called at the end of the first collection
+  /// and update iteration after every checkpoint_every updates and after the last one: there
+  /// save_state() captures everything needed to continue. A trainer restored with load_state()
+  /// continues where the saved one stood (the warm-up is not collected again).
+  ///
+  /// A non-finite loss or gradient norm stops training with an apes::Error naming the module, the
+  /// losses and the update (the parameters of that module are not stepped).
+  void train(const Callback& callback = {}, const Checkpoint& checkpoint = {}) {
     const auto start = std::chrono::steady_clock::now();
+    const double seconds_before = train_seconds_;
     const std::int64_t total = config_.total_updates();
-    collect(std::min<std::int64_t>(config_.warmup_episodes, config_.episodes));
+    if (episodes_ < config_.warmup_episodes) collect(config_.warmup_episodes - episodes_);
     while (episodes_ < config_.episodes) {
+      const std::int64_t first = updates_;
       collect(std::min<std::int64_t>(config_.episodes_per_iteration, config_.episodes - episodes_));
       for (std::int64_t u = 0; u < config_.updates_per_iteration; ++u) {
         update();
@@ -193,13 +203,19 @@ class Stage1 {
           p.update = updates_;
           p.total_updates = total;
           p.episodes = episodes_;
-          p.seconds = seconds_since(start);
+          p.seconds = seconds_before + seconds_since(start);
           p.losses = &losses_;
           callback(p);
         }
       }
+      const std::int64_t every = config_.checkpoint_every;
+      if (checkpoint && every > 0 &&
+          (updates_ / every != first / every || episodes_ >= config_.episodes)) {
+        train_seconds_ = seconds_before + seconds_since(start);
+        checkpoint();
+      }
     }
-    train_seconds_ += seconds_since(start);
+    train_seconds_ = seconds_before + seconds_since(start);
   }
 
   // --- evaluation ---------------------------------------------------------------------------
@@ -279,6 +295,46 @@ class Stage1 {
     nn::load_parameters(dir / "pi_h.params", policy_.high().all_parameters());
     nn::load_parameters(dir / "pi_l.params", policy_.low().all_parameters());
     std::apply([&](auto&... slot) { (load_slot(slot, dir), ...); }, priors_);
+  }
+
+  /// The whole training state (algo/training_state.hpp): pi, every prior, every optimiser, both
+  /// random streams, the replay, the counters and the training time so far. A trainer of the
+  /// same configuration that load_state()s it continues bit-identically.
+  template <algo::StateWriter W>
+  void save_state(W& w) {
+    nlohmann::json state = {{"updates", updates_},
+                            {"episodes", episodes_},
+                            {"train_seconds", train_seconds_},
+                            {"rng", algo::rng_to_json(rng_)},
+                            {"collect_rng", algo::rng_to_json(collect_rng_)}};
+    w.add_parameters("pi_h", policy_.high().all_parameters(), nlohmann::json::object());
+    w.add_parameters("pi_l", policy_.low().all_parameters(), nlohmann::json::object());
+    algo::save_adam(w, "adam-pi", policy_opt_, policy_.parameters(), state);
+    std::apply([&](auto&... slot) { (save_slot_state(w, slot, state), ...); }, priors_);
+    const auto replay = algo::replay_to_bytes(replay_);
+    w.add_bytes("replay", replay);
+    w.add_json("state", state);
+  }
+  /// Restores what save_state() wrote (this trainer must have the saved run's configuration).
+  template <algo::StateReader C>
+  void load_state(const C& ck) {
+    const nlohmann::json state = ck.read_json("state");
+    auto pi_h = policy_.high().all_parameters(), pi_l = policy_.low().all_parameters();
+    ck.load_parameters("pi_h", pi_h);
+    ck.load_parameters("pi_l", pi_l);
+    algo::load_adam(ck, "adam-pi", policy_opt_, policy_.parameters(), state);
+    std::apply([&](auto&... slot) { (load_slot_state(ck, slot, state), ...); }, priors_);
+    algo::replay_from_bytes(ck.read_bytes("replay"), replay_, "the saved replay");
+    try {
+      updates_ = state.at("updates").get<std::int64_t>();
+      episodes_ = state.at("episodes").get<std::int64_t>();
+      train_seconds_ = state.at("train_seconds").get<double>();
+    } catch (const nlohmann::json::exception& e) {
+      throw Error(std::string("the saved training state is malformed: ") + e.what(),
+                  "stage 1 state");
+    }
+    rng_ = algo::rng_from_json(state.at("rng"), "stage 1 state");
+    collect_rng_ = algo::rng_from_json(state.at("collect_rng"), "stage 1 state");
   }
 
  private:
@@ -465,7 +521,13 @@ class Stage1 {
     pi_log_std_ = heads.log_std.value();
     if (train) {
       t.backward(loss);
-      if (config_.grad_clip > 0) nn::clip_grad_norm(params, config_.grad_clip);
+      algo::check_finite("pi",
+                         {{"nll", losses_.nll},
+                          {"kl_z_u", losses_.kl_z_u},
+                          {"kl_a_u", losses_.kl_a_u},
+                          {"loss", loss.value()(0, 0)},
+                          {"gradient norm", clipped_grad_norm(params)}},
+                         step_name());
       policy_opt_.step(params);
     }
   }
@@ -503,7 +565,8 @@ class Stage1 {
     std::apply([&](auto&... slot) { (prior_loss(slot, train, i++, total), ...); }, priors_);
     if (!train) return;
     prior_tape_.backward(total);
-    std::apply([&](auto&... slot) { (prior_step(slot), ...); }, priors_);
+    i = 0;
+    std::apply([&](auto&... slot) { (prior_step(slot, i++), ...); }, priors_);
   }
 
   template <class Sl>
@@ -566,12 +629,43 @@ class Stage1 {
   }
 
   template <class Sl>
-  void prior_step(Sl& slot) {
+  void prior_step(Sl& slot, std::size_t index) {
     auto params = slot.net.parameters();
-    if (config_.grad_clip > 0) nn::clip_grad_norm(params, config_.grad_clip);
-    slot.opt.step(params);
     auto mask = slot.net.mask_parameters();
+    algo::check_finite("prior " + std::string(Sl::Method::name),
+                       {{"KL", losses_.prior_kl[index]},
+                        {"gradient norm", clipped_grad_norm(params)},
+                        {"mask gradient norm", nn::grad_norm(mask)}},
+                       step_name());
+    slot.opt.step(params);
     if (!mask.empty() && updates_ >= config_.mask_delay) slot.mask_opt.step(mask);
+  }
+
+  /// The global gradient norm of `params`, clipped to grad_clip afterwards when that is set.
+  double clipped_grad_norm(nn::ParameterList<Real>& params) const {
+    return config_.grad_clip > 0 ? nn::clip_grad_norm(params, config_.grad_clip)
+                                 : nn::grad_norm(params);
+  }
+  /// The update being computed, for fault messages.
+  std::string step_name() const {
+    return "update " + std::to_string(updates_ + 1) + " (after " + std::to_string(episodes_) +
+           " episodes)";
+  }
+
+  template <class W, class Sl>
+  void save_slot_state(W& w, Sl& slot, nlohmann::json& state) {
+    const std::string name(Sl::Method::name);
+    w.add_parameters("prior-" + name, slot.net.all_parameters(), nlohmann::json::object());
+    algo::save_adam(w, "adam-" + name, slot.opt, slot.net.parameters(), state);
+    algo::save_adam(w, "adam-" + name + "-mask", slot.mask_opt, slot.net.mask_parameters(), state);
+  }
+  template <class C, class Sl>
+  void load_slot_state(const C& ck, Sl& slot, const nlohmann::json& state) {
+    const std::string name(Sl::Method::name);
+    auto params = slot.net.all_parameters();
+    ck.load_parameters("prior-" + name, params);
+    algo::load_adam(ck, "adam-" + name, slot.opt, slot.net.parameters(), state);
+    algo::load_adam(ck, "adam-" + name + "-mask", slot.mask_opt, slot.net.mask_parameters(), state);
   }
 
   template <class Sl>

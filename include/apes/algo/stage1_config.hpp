@@ -59,6 +59,7 @@ struct Stage1Config {
   std::int64_t eval_episodes_per_task = 1;  // deterministic policy: one episode per task suffices
   std::int64_t kl_eval_episodes = 512;      // replay episodes the final KLs are averaged over
   std::int64_t log_every = 50;              // updates between progress reports
+  std::int64_t checkpoint_every = 250;      // updates between training-state checkpoints, 0 = off
 
   /// Number of gradient steps the configuration implies.
   std::int64_t total_updates() const {
@@ -101,6 +102,7 @@ inline Stage1Config stage1_preset(std::string_view name) {
     c.mask_lr = 5e-2;
     c.mask_delay = 600;
     c.kl_eval_episodes = 256;
+    c.checkpoint_every = 500;  // about every 40 s
     return c;
   }
   if (name == "smoke") {
@@ -118,6 +120,7 @@ inline Stage1Config stage1_preset(std::string_view name) {
     c.mask_lr = 1e-2;
     c.kl_eval_episodes = 32;
     c.log_every = 20;
+    c.checkpoint_every = 20;  // often, so that the kill-and-resume test meets several
     return c;
   }
   throw Error(

@@ -53,6 +53,7 @@
 #include "apes/algo/retrace.hpp"
 #include "apes/algo/stage1_config.hpp"
 #include "apes/algo/stage2_config.hpp"
+#include "apes/algo/training_state.hpp"
 #include "apes/autodiff.hpp"
 #include "apes/core/error.hpp"
 #include "apes/core/rng.hpp"
@@ -152,6 +153,7 @@ class Stage2 {
   using Observation = typename E::Observation;
   using Action = typename E::Action;
   using Callback = std::function<void(const Stage2Progress&)>;
+  using Checkpoint = std::function<void()>;
 
   static_assert(!(reuse_low && flat), "a flat policy has no low level to reuse");
   static_assert(!(reuse_low && level == KlLevel::a),
@@ -208,7 +210,8 @@ class Stage2 {
                           prior_.all_parameters());
     }
     critic_.emplace(static_cast<Index>(igf::input_size_v<CriticIgf, E>), d,
-                    algo::CriticConfig{to_index(config.critic_hidden), config.q_lr, config.tau},
+                    algo::CriticConfig{to_index(config.critic_hidden), config.q_lr, config.tau,
+                                       config.q_grad_clip},
                     init);
     if constexpr (flat) {
       trainable_ = pi_flat_.all_parameters();
@@ -319,6 +322,11 @@ class Stage2 {
     log_ratio(f);
     retrace_targets();
     losses_.critic = critic_->update(xa_, y_, valid);
+    algo::check_finite("critic",
+                       {{"loss", losses_.critic},
+                        {"mean Retrace target", losses_.target_mean},
+                        {"gradient norm", critic_->last_grad_norm()}},
+                       step_name());
 
     // --- policy ---------------------------------------------------------------------------
     policy_step(f, x, valid);
@@ -331,8 +339,16 @@ class Stage2 {
 
   /// Collects env_steps steps (updating as configured) with learning-curve evaluations every
   /// eval_every steps; `callback` sees progress every log_every steps and at the end.
-  void train(const Callback& callback = {}) {
+  /// `checkpoint` is called at the end of the first episode after every checkpoint_every env
+  /// steps and after the last episode (before the final curve point): there save_state()
+  /// captures everything needed to continue. A trainer restored with load_state() continues
+  /// where the saved one stood.
+  ///
+  /// A non-finite loss or gradient norm stops training with an apes::Error naming the module
+  /// (critic, pi, temperature), the losses and the update and env step.
+  void train(const Callback& callback = {}, const Checkpoint& checkpoint = {}) {
     const auto start = std::chrono::steady_clock::now();
+    const double seconds_before = train_seconds_;
     bool running = true;
     auto report = [&] {
       if (!callback) return;
@@ -341,7 +357,7 @@ class Stage2 {
       p.total_env_steps = config_.env_steps;
       p.updates = updates_;
       p.episodes = episodes_;
-      p.seconds = train_seconds_ + (running ? seconds_since(start) : 0.0);
+      p.seconds = running ? seconds_before + seconds_since(start) : train_seconds_;
       p.train_return = recent_return();
       p.eval_return = curve_.empty() ? NAN : curve_.back().second;
       p.losses = &losses_;
@@ -357,12 +373,21 @@ class Stage2 {
             evaluate(config_.curve_episodes, Rng(config_.seed, 20 + curve_.size())).mean());
       if (env_steps_ % config_.log_every == 0) report();
     };
-    while (env_steps_ < config_.env_steps) collect_episode(after_step);
+    const std::int64_t every = config_.checkpoint_every;
+    while (env_steps_ < config_.env_steps) {
+      const std::int64_t first = env_steps_;
+      collect_episode(after_step);
+      if (checkpoint && every > 0 &&
+          (env_steps_ / every != first / every || env_steps_ >= config_.env_steps)) {
+        train_seconds_ = seconds_before + seconds_since(start);
+        checkpoint();
+      }
+    }
     if (curve_.empty() || curve_.back().first != env_steps_)
       curve_.emplace_back(
           env_steps_,
           evaluate(config_.curve_episodes, Rng(config_.seed, 20 + curve_.size())).mean());
-    train_seconds_ += seconds_since(start);
+    train_seconds_ = seconds_before + seconds_since(start);
     running = false;
     report();
   }
@@ -426,12 +451,80 @@ class Stage2 {
       if constexpr (!reuse_low)
         nn::save_parameters(dir / "pi_l.params", pi_.low().all_parameters(), meta);
     }
-    nn::ParameterList<Real> q;
-    for (std::size_t i = 0; i < 2; ++i) {
-      for (auto* p : critic_->online(i).parameters()) q.push_back(p);
-      for (auto* p : critic_->target(i).parameters()) q.push_back(p);
+    nn::save_parameters(dir / "critic.params", critic_parameters(), meta);
+  }
+
+  /// The whole training state (algo/training_state.hpp): every network (the frozen reused modules
+  /// too, so that a resumed run does not depend on the stage-1 files staying the same), every
+  /// optimiser, the temperature, both random streams, the replay, the counters, the recent
+  /// returns, the learning curve and the last losses. A trainer of the same configuration that
+  /// load_state()s it continues bit-identically.
+  template <algo::StateWriter W>
+  void save_state(W& w) {
+    nlohmann::json state = {
+        {"env_steps", env_steps_},        {"updates", updates_},
+        {"episodes", episodes_},          {"train_seconds", train_seconds_},
+        {"rng", algo::rng_to_json(rng_)}, {"collect_rng", algo::rng_to_json(collect_rng_)},
+        {"recent_next", recent_next_},    {"losses", losses_json()}};
+    nlohmann::json recent = nlohmann::json::array(), curve = nlohmann::json::array();
+    for (double r : recent_) recent.push_back(algo::exact(r));
+    for (const auto& [steps, ret] : curve_) curve.push_back({steps, algo::exact(ret)});
+    state["recent"] = recent;
+    state["curve"] = curve;
+    const nlohmann::json none = nlohmann::json::object();
+    w.add_parameters("pi", policy_parameters(), none);
+    if constexpr (has_prior) w.add_parameters("prior", prior_.all_parameters(), none);
+    w.add_parameters("critic", critic_parameters(), none);
+    w.add_parameters("log_alpha", alpha_params_, none);
+    algo::save_adam(w, "adam-pi", pi_opt_, trainable_, state);
+    algo::save_adam(w, "adam-alpha", alpha_opt_, alpha_params_, state);
+    algo::save_adam(w, "adam-critic", critic_->optimizer(), critic_->parameters(), state);
+    const auto replay = algo::replay_to_bytes(replay_);
+    w.add_bytes("replay", replay);
+    w.add_json("state", state);
+  }
+  /// Restores what save_state() wrote (this trainer must have the saved run's configuration).
+  template <algo::StateReader C>
+  void load_state(const C& ck) {
+    const nlohmann::json state = ck.read_json("state");
+    auto pi = policy_parameters(), q = critic_parameters();
+    ck.load_parameters("pi", pi);
+    if constexpr (has_prior) {
+      auto prior = prior_.all_parameters();
+      ck.load_parameters("prior", prior);
     }
-    nn::save_parameters(dir / "critic.params", q, meta);
+    ck.load_parameters("critic", q);
+    ck.load_parameters("log_alpha", alpha_params_);
+    algo::load_adam(ck, "adam-pi", pi_opt_, trainable_, state);
+    algo::load_adam(ck, "adam-alpha", alpha_opt_, alpha_params_, state);
+    algo::load_adam(ck, "adam-critic", critic_->optimizer(), critic_->parameters(), state);
+    algo::replay_from_bytes(ck.read_bytes("replay"), replay_, "the saved replay");
+    try {
+      env_steps_ = state.at("env_steps").get<std::int64_t>();
+      updates_ = state.at("updates").get<std::int64_t>();
+      episodes_ = state.at("episodes").get<std::int64_t>();
+      train_seconds_ = state.at("train_seconds").get<double>();
+      rng_ = algo::rng_from_json(state.at("rng"), "stage 2 state");
+      collect_rng_ = algo::rng_from_json(state.at("collect_rng"), "stage 2 state");
+      const auto& recent = state.at("recent");
+      check(recent.size() == recent_.size(), "the saved recent returns have another length");
+      for (std::size_t i = 0; i < recent_.size(); ++i) recent_[i] = algo::exact_double(recent[i]);
+      recent_next_ = state.at("recent_next").get<std::size_t>();
+      curve_.clear();
+      for (const auto& point : state.at("curve"))
+        curve_.emplace_back(point.at(0).get<std::int64_t>(), algo::exact_double(point.at(1)));
+      const auto& l = state.at("losses");
+      losses_.critic = algo::exact_double(l.at("critic"));
+      losses_.q_mean = algo::exact_double(l.at("q_mean"));
+      losses_.kl_prior = algo::exact_double(l.at("kl_prior"));
+      losses_.kl_uniform = algo::exact_double(l.at("kl_uniform"));
+      losses_.alpha = algo::exact_double(l.at("alpha"));
+      losses_.ratio_mean = algo::exact_double(l.at("ratio_mean"));
+      losses_.target_mean = algo::exact_double(l.at("target_mean"));
+    } catch (const nlohmann::json::exception& e) {
+      throw Error(std::string("the saved training state is malformed: ") + e.what(),
+                  "stage 2 state");
+    }
   }
 
  private:
@@ -482,6 +575,39 @@ class Stage2 {
     out.rightCols(right.cols()) = right;
   }
   static constexpr int num_actions() { return flat ? 1 : K; }
+
+  /// Every policy parameter, trained or frozen.
+  nn::ParameterList<Real> policy_parameters() {
+    if constexpr (flat) {
+      return pi_flat_.all_parameters();
+    } else {
+      return pi_.all_parameters();
+    }
+  }
+  /// Both online and both target critics.
+  nn::ParameterList<Real> critic_parameters() {
+    nn::ParameterList<Real> q;
+    for (std::size_t i = 0; i < 2; ++i) {
+      for (auto* p : critic_->online(i).parameters()) q.push_back(p);
+      for (auto* p : critic_->target(i).parameters()) q.push_back(p);
+    }
+    return q;
+  }
+  nlohmann::json losses_json() const {
+    const Stage2Losses& l = losses_;
+    return {{"critic", algo::exact(l.critic)},
+            {"q_mean", algo::exact(l.q_mean)},
+            {"kl_prior", algo::exact(l.kl_prior)},
+            {"kl_uniform", algo::exact(l.kl_uniform)},
+            {"alpha", algo::exact(l.alpha)},
+            {"ratio_mean", algo::exact(l.ratio_mean)},
+            {"target_mean", algo::exact(l.target_mean)}};
+  }
+  /// The update being computed, for fault messages.
+  std::string step_name() const {
+    return "update " + std::to_string(updates_ + 1) + " (env step " + std::to_string(env_steps_) +
+           ")";
+  }
 
   void register_prior_inputs() {
     using P = typename M::prior;
@@ -782,12 +908,24 @@ class Stage2 {
       if constexpr (has_prior) losses_.kl_prior = lp - mean_logp0.value()(0, 0);
       if constexpr (sac) {
         log_alpha_.grad(0, 0) = Real(-(lp + target_entropy_));
+        algo::check_finite("temperature",
+                           {{"log alpha", double(log_alpha_.value(0, 0))},
+                            {"gradient", double(log_alpha_.grad(0, 0))}},
+                           step_name());
         alpha_opt_.step(alpha_params_);
         losses_.alpha = this->alpha();
       }
     }
     t.backward(loss);
-    if (config_.grad_clip > 0) nn::clip_grad_norm(trainable_, config_.grad_clip);
+    const double norm = config_.grad_clip > 0 ? nn::clip_grad_norm(trainable_, config_.grad_clip)
+                                              : nn::grad_norm(trainable_);
+    algo::check_finite("pi",
+                       {{"loss", double(loss.value()(0, 0))},
+                        {"q_mean", losses_.q_mean},
+                        {"kl_prior", losses_.kl_prior},
+                        {"kl_uniform", losses_.kl_uniform},
+                        {"gradient norm", norm}},
+                       step_name());
     pi_opt_.step(trainable_);
   }
 

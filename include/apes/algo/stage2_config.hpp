@@ -55,6 +55,7 @@ struct Stage2Config {
   double initial_alpha = 1;            // SAC temperature at the start (softlearning: 1)
   double alpha_lr = 3e-4;              // SAC temperature learning rate
   double grad_clip = 0;                // global gradient-norm clip of pi, 0 = off (paper: none)
+  double q_grad_clip = 0;              // global gradient-norm clip of both critics, 0 = off
   double action_clip = 0.999;          // |a| clip of stored actions before atanh
 
   // --- evaluation and output ------------------------------------------------------------------
@@ -63,6 +64,7 @@ struct Stage2Config {
   std::int64_t eval_episodes = 100;  // episodes of the final evaluation (Table 2: 100)
   bool eval_deterministic = false;   // sampled actions (see docs/stage2.md); true: argmax z, mean
   std::int64_t log_every = 1000;     // env steps between progress reports (and metrics rows)
+  std::int64_t checkpoint_every = 10000;  // env steps between training-state checkpoints, 0 = off
 
   /// Gradient steps the configuration implies.
   std::int64_t total_updates() const {
@@ -122,6 +124,7 @@ inline Stage2Config stage2_preset(std::string_view name, std::string_view task,
     c.eval_every = 2500;
     c.curve_episodes = 20;
     c.log_every = 500;
+    c.checkpoint_every = 2500;
     return c;
   }
   if (name == "smoke") {
@@ -139,6 +142,7 @@ inline Stage2Config stage2_preset(std::string_view name, std::string_view task,
     c.curve_episodes = 2;
     c.eval_episodes = 5;
     c.log_every = 100;
+    c.checkpoint_every = 60;  // often, so that the kill-and-resume test meets several
     return c;
   }
   throw Error(

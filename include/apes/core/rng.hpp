@@ -6,7 +6,9 @@
 // which derives a child generator and advances the parent.
 #pragma once
 
+#include <array>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <limits>
 #include <span>
@@ -98,6 +100,22 @@ class Rng {
   }
 
   constexpr bool operator==(const Rng&) const = default;
+
+  /// The whole state, for checkpoints: from_state(state()) continues exactly where this
+  /// generator is (including the spare normal of Box-Muller).
+  struct State {
+    std::array<std::uint64_t, 4> words{};
+    double spare = 0;
+    bool has_spare = false;
+  };
+  constexpr State state() const { return {{s_[0], s_[1], s_[2], s_[3]}, spare_, has_spare_}; }
+  static constexpr Rng from_state(const State& st) {
+    Rng r;
+    for (std::size_t i = 0; i < 4; ++i) r.s_[i] = st.words[i];
+    r.spare_ = st.spare;
+    r.has_spare_ = st.has_spare;
+    return r;
+  }
 
  private:
   static constexpr std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }

@@ -49,6 +49,23 @@ class EpisodeReplay {
   }
 
   const Episode<E>& operator[](std::size_t i) const { return episodes_[i]; }
+  /// The slot the next add() replaces once the replay is full (0 until then).
+  std::size_t next_slot() const { return next_; }
+
+  /// Puts back a saved replay (checkpoints): its episodes in slot order (operator[] 0, 1, ...),
+  /// its next_slot() and added(). Sampling then draws exactly what the saved replay would have.
+  void restore(std::vector<Episode<E>> episodes, std::size_t next, std::size_t added) {
+    const bool full = episodes.size() == capacity_;
+    if (episodes.size() > capacity_ || added < episodes.size() ||
+        (full ? next >= capacity_ : next != 0))
+      throw Error("a saved replay does not fit this replay (capacity " + std::to_string(capacity_) +
+                      ", saved " + std::to_string(episodes.size()) + " episodes)",
+                  "EpisodeReplay::restore");
+    episodes_ = std::move(episodes);
+    episodes_.reserve(capacity_);
+    next_ = next;
+    added_ = added;
+  }
 
   /// Fills `out` with episode indices drawn uniformly with replacement.
   void sample(std::span<std::size_t> out, Rng& rng) const {

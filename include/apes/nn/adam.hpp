@@ -13,6 +13,7 @@
 #include <cmath>
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "apes/core/error.hpp"
@@ -55,6 +56,20 @@ class Adam {
     m_.clear();
     v_.clear();
     t_ = 0;
+  }
+  /// Puts back a state read from steps(), first_moments() and second_moments() (checkpoints):
+  /// the next step() continues exactly as the saved optimiser would have. An optimiser that has
+  /// not stepped yet has steps 0 and no moments.
+  void restore(std::int64_t steps, std::vector<Matrix<S>> m, std::vector<Matrix<S>> v) {
+    check(steps >= 0, "Adam::restore: the step count must be non-negative");
+    check(m.size() == v.size(), "Adam::restore: one second moment per first moment");
+    check((steps == 0) == m.empty(), "Adam::restore: moments exist exactly after the first step");
+    for (std::size_t i = 0; i < m.size(); ++i)
+      check(m[i].rows() == v[i].rows() && m[i].cols() == v[i].cols(),
+            "Adam::restore: a first and a second moment differ in shape");
+    m_ = std::move(m);
+    v_ = std::move(v);
+    t_ = steps;
   }
 
   /// One update of every parameter from its current gradient (gradients are left as they are).

@@ -1,0 +1,205 @@
+// What a trained stage-2 policy does at CorridorMaze's hallway, the decision the transfer tasks
+// turn on (the paper's appendix F, figures 8 and 9, show pi^H's categorical distribution along
+// rollouts for the same reason).
+//
+//   build/examples/inspect_corridor RUN_DIR [EPISODES [SEED]]      (defaults: 100 episodes, seed 0)
+//
+// RUN_DIR is a finished `apes transfer` run of a method with a shared low level (apes, apes-h20,
+// apes-h10, apes-h1, apes-s, apes-no-prior). The program rebuilds its trainer from
+// RUN_DIR/config.json and run.json (and the stage-1 run that names), loads the trained pi^H and
+// critics from RUN_DIR/checkpoint/, and runs EPISODES episodes of the transfer task sampling the
+// policy as the evaluation does. It prints
+//   - the corridor sequence of the first episodes ("0+ 0 1+": corridors entered, + when the
+//     traversal advanced the ordering);
+//   - for each hallway decision, grouped by how many corridors of the ordering were already done:
+//     pi^H's mass on the latents whose (mean) action enters each corridor, the minimum of the
+//     two target critics at those actions, and which corridor the agent entered next.
+// Results are reproducible from SEED.
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "apes/apes.hpp"
+#include "apes/io/json_file.hpp"
+#include "apes/io/stage1_config.hpp"
+#include "apes/io/stage2_config.hpp"
+
+namespace {
+
+using E = apes::CorridorMaze<>;
+using apes::Index;
+using apes::MatrixR;
+using apes::Real;
+namespace fs = std::filesystem;
+namespace methods = apes::methods;
+
+constexpr std::size_t C = 5;       // corridors
+constexpr std::size_t kOther = C;  // an action that enters no corridor
+using SharedLowLevel = methods::List<methods::Apes, methods::ApesH20, methods::ApesH10,
+                                     methods::ApesH1, methods::ApesS, methods::ApesNoPrior>;
+
+/// The corridor an action entered from the hallway (kOther when it enters none).
+std::size_t entered(const E& env, Real a) {
+  const auto b = env.bin(a);
+  return b.move == E::Move::deeper ? b.corridor : kOther;
+}
+
+struct Decisions {  // hallway decisions with `done` corridors of the ordering completed
+  long count = 0;
+  std::array<double, C + 1> pi{}, q{}, next{};
+  std::array<long, C + 1> q_count{};
+};
+
+template <class M>
+int inspect(const fs::path& run, const apes::Stage2Config& cfg, const std::string& task,
+            const apes::Stage1Modules& stage1, int episodes, std::uint64_t seed) {
+  methods::Transfer<E, M> t(cfg, E::transfer_task(task), &stage1);
+  auto& pi = t.policy();
+  apes::nn::load_parameters(run / "checkpoint" / "pi_h.params", pi.high().all_parameters());
+  apes::nn::ParameterList<Real> q;  // the order Stage2::save_checkpoint writes
+  for (std::size_t i = 0; i < 2; ++i) {
+    for (auto* p : t.critic().online(i).parameters()) q.push_back(p);
+    for (auto* p : t.critic().target(i).parameters()) q.push_back(p);
+  }
+  apes::nn::load_parameters(run / "checkpoint" / "critic.params", q);
+
+  using T = methods::Transfer<E, M>;
+  using HighIgf = typename T::HighIgf;
+  using LowIgf = typename T::LowIgf;
+  constexpr auto hs = apes::igf::input_size_v<HighIgf, E>;
+  constexpr auto ls = apes::igf::input_size_v<LowIgf, E>;
+  typename std::remove_reference_t<decltype(pi.high())>::Workspace hws;
+  typename std::remove_reference_t<decltype(pi.low())>::Workspace lws;
+  MatrixR xh(1, hs), xl(1, ls), xa(1, hs + 1), qz;
+  const apes::Tanh& dist = pi.distribution();
+
+  std::vector<Decisions> by_done;
+  apes::Rng rng(seed, 0);
+  apes::ReturnStats stats;
+  for (int e = 0; e < episodes; ++e) {
+    E env;
+    env.set_task(E::transfer_task(task));
+    apes::data::Episode<E> ep;
+    ep.observations.push_back(env.reset(rng));
+    ep.task = apes::task_features(env);
+    std::string seq;
+    double ret = 0;
+    Decisions* pending = nullptr;
+    std::size_t progress_before = 0;
+    while (ep.actions.size() < t.horizon()) {
+      const std::size_t k = ep.actions.size();
+      apes::igf::Input<HighIgf, E>::write(k, ep.observations, ep.actions, ep.task,
+                                          std::span<Real>(xh.data(), hs));
+      apes::igf::Input<LowIgf, E>::write(k, ep.observations, ep.actions, ep.task,
+                                         std::span<Real>(xl.data(), ls));
+      const MatrixR logits = pi.high().forward(xh, hws);
+      const MatrixR heads = pi.low().forward(xl, lws);
+      const bool hallway = env.in_hallway();
+      if (hallway) {
+        const std::size_t done = env.progress();
+        if (by_done.size() <= done) by_done.resize(done + 1);
+        Decisions& dd = by_done[done];
+        ++dd.count;
+        const Real mx = logits.maxCoeff();
+        const double zsum = (logits.array() - mx).exp().sum();
+        for (Index z = 0; z < logits.cols(); ++z) {
+          const Real u = heads(0, z);  // the mean's pre-squash value (action_dim 1)
+          const Real a = apes::ActionMap<E>::to_env(std::span<const Real>(&u, 1))[0];
+          const std::size_t c = entered(env, a);
+          dd.pi[c] += std::exp(double(logits(0, z) - mx)) / zsum;
+          xa << xh, MatrixR::Constant(1, 1, std::tanh(u));
+          t.critic().target_min(xa, qz);
+          dd.q[c] += qz(0, 0);
+          ++dd.q_count[c];
+        }
+        pending = &dd;
+      }
+      const Index z = apes::Categorical<10>::sample(logits, 0, rng);
+      std::array<Real, 1> u{};
+      apes::sample_component(dist, heads, 0, z, false, rng, std::span<Real>(u));
+      const E::Action a = apes::ActionMap<E>::to_env(std::span<const Real>(u));
+      if (hallway) {
+        const std::size_t c = entered(env, a[0]);
+        pending->next[c] += 1;
+        if (c != kOther) {
+          if (!seq.empty()) seq += ' ';
+          seq += std::to_string(c);
+          progress_before = env.progress();
+        }
+      }
+      const auto s = env.step(a);
+      ep.actions.push_back(a);
+      ep.observations.push_back(s.observation);
+      ret += s.reward;
+      if (env.in_hallway() && env.progress() > progress_before && !seq.empty() &&
+          seq.back() != '+') {
+        seq += '+';
+        progress_before = env.progress();
+      }
+      if (s.done()) break;
+    }
+    apes::RolloutResult r;
+    r.ret = ret;
+    r.length = ep.actions.size();
+    r.success = env.success();
+    stats.add(r);
+    if (e < 8) std::printf("episode %d  return %.0f  corridors: %s\n", e, ret, seq.c_str());
+  }
+  std::printf("\n%s on %s, %d episodes: return %.2f +- %.2f\n\n", std::string(M::name).c_str(),
+              task.c_str(), episodes, stats.mean(), stats.stddev());
+  std::printf("hallway decisions by corridors done (columns: corridor 0..%zu, then 'none')\n",
+              C - 1);
+  for (std::size_t done = 0; done < by_done.size(); ++done) {
+    const Decisions& d = by_done[done];
+    if (d.count == 0) continue;
+    std::printf("done %zu  (%ld decisions)\n  pi^H mass :", done, d.count);
+    for (std::size_t c = 0; c <= C; ++c) std::printf(" %6.2f", d.pi[c] / double(d.count));
+    std::printf("\n  Q (min)   :");
+    for (std::size_t c = 0; c <= C; ++c)
+      if (d.q_count[c])
+        std::printf(" %6.2f", d.q[c] / double(d.q_count[c]));
+      else
+        std::printf("      -");
+    std::printf("\n  entered   :");
+    for (std::size_t c = 0; c <= C; ++c) std::printf(" %6.2f", d.next[c] / double(d.count));
+    std::printf("\n");
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    std::fprintf(stderr, "usage: %s RUN_DIR [EPISODES [SEED]]\n", argv[0]);
+    return 2;
+  }
+  const fs::path run = argv[1];
+  const int episodes = argc > 2 ? std::atoi(argv[2]) : 100;
+  const std::uint64_t seed = argc > 3 ? std::strtoull(argv[3], nullptr, 10) : 0;
+  try {
+    apes::check(episodes > 0, "EPISODES must be positive");
+    const nlohmann::json info = apes::io::read_json(run / "run.json");
+    const std::string method = info.at("method").get<std::string>();
+    const std::string task = info.at("task").get<std::string>();
+    const fs::path from = info.at("from").get<std::string>();
+    apes::io::Stage2ConfigFile cfg(apes::stage2_preset("smoke", task));
+    apes::io::load_config(run / "config.json", cfg);
+    apes::io::Stage1ConfigFile bc;
+    apes::io::load_config(from / "config.json", bc);
+    const auto stage1 = apes::Stage1Modules::of(bc, from / "checkpoint");
+    int rc = 2;
+    apes::methods::with_method(SharedLowLevel{}, method, [&](auto tag) {
+      rc = inspect<typename decltype(tag)::type>(run, cfg, task, stage1, episodes, seed);
+    });
+    return rc;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "inspect_corridor: %s\n", e.what());
+    return 2;
+  }
+}

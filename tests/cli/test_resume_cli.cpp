@@ -1,0 +1,296 @@
+// Durability, numerical faults and determinism of `apes bc` and `apes transfer` on the smoke
+// preset (issue 9, sections 4-6):
+// - a run killed with SIGKILL at a random moment after its first training-state checkpoint and
+//   continued with --resume ends with the result.json, checkpoint/ and metrics.csv of an
+//   uninterrupted run with the same seed, bit for bit, except the wall-clock fields (result.json's
+//   train_seconds and wall_seconds, metrics.csv's seconds column);
+// - --resume refuses a directory without a training state or with another config (exit 2), and
+//   leaves a finished run as it is (exit 0);
+// - a NaN injected into a module stops training with a message naming the module, the loss and
+//   the step, exit code 1, and the last training state still loads;
+// - two runs with the same seed give the same result.json, another seed another.
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <catch2/catch.hpp>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <random>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "../support/run_cli.hpp"
+#include "apes/algo.hpp"
+#include "apes/env/corridor_maze.hpp"
+#include "apes/io/checkpoint.hpp"
+#include "apes/io/stage1_config.hpp"
+#include "apes/io/stage2_config.hpp"
+#include "apes/methods.hpp"
+
+extern char** environ;
+
+#ifdef APES_CLI
+namespace {
+namespace fs = std::filesystem;
+using apes::test::metrics_without_seconds;
+using apes::test::read_json;
+using apes::test::without_wall_clock;
+
+apes::test::Run cli(const std::string& args) { return apes::test::run_apes(APES_CLI, args); }
+bool has(const std::string& s, const std::string& what) {
+  return s.find(what) != std::string::npos;
+}
+/// One scratch directory per process and name (ctest runs test cases in parallel processes).
+fs::path scratch(const std::string& name) {
+  return apes::test::scratch("resume-" + name + "-" + std::to_string(getpid()));
+}
+std::string quoted(const fs::path& p) { return "'" + p.string() + "'"; }
+
+std::string file_bytes(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+/// Starts `apes <args>` with one OpenMP thread, its output into `log`; returns its pid.
+pid_t spawn_apes(const std::vector<std::string>& args, const fs::path& log) {
+  std::vector<std::string> env_text{"OMP_NUM_THREADS=1"};
+  for (char** e = environ; *e != nullptr; ++e)
+    if (std::string(*e).rfind("OMP_NUM_THREADS=", 0) != 0) env_text.emplace_back(*e);
+  std::vector<char*> envp, argv{const_cast<char*>(APES_CLI)};
+  for (auto& e : env_text) envp.push_back(e.data());
+  envp.push_back(nullptr);
+  std::vector<std::string> a = args;
+  for (auto& s : a) argv.push_back(s.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t files;
+  posix_spawn_file_actions_init(&files);
+  posix_spawn_file_actions_addopen(&files, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&files, 1, 2);
+  pid_t pid = -1;
+  const int rc = posix_spawn(&pid, APES_CLI, &files, nullptr, argv.data(), envp.data());
+  posix_spawn_file_actions_destroy(&files);
+  REQUIRE(rc == 0);
+  return pid;
+}
+
+/// Runs `apes <args>` and SIGKILLs it `delay` after DIR/state/manifest.json first exists.
+/// Returns true when the kill hit a running process (false: it had finished first).
+bool run_and_kill(const std::vector<std::string>& args, const fs::path& dir,
+                  std::chrono::milliseconds delay) {
+  const pid_t pid = spawn_apes(args, dir.string() + ".log");
+  int status = 0;
+  const auto give_up = std::chrono::steady_clock::now() + std::chrono::minutes(5);
+  while (!fs::exists(dir / "state" / "manifest.json")) {
+    REQUIRE(waitpid(pid, &status, WNOHANG) == 0);  // still running, no state yet
+    REQUIRE(std::chrono::steady_clock::now() < give_up);
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  std::this_thread::sleep_for(delay);
+  kill(pid, SIGKILL);
+  REQUIRE(waitpid(pid, &status, 0) == pid);
+  return WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL;
+}
+
+/// Kills the run at a random moment within the first `fraction` of `seconds` after its first
+/// training state, retrying with shorter delays if it finished first; then resumes it.
+void kill_and_resume(const std::vector<std::string>& args, const std::string& resume_args,
+                     const fs::path& dir, double seconds) {
+  std::random_device device;
+  std::mt19937 gen(device());
+  double limit_ms = 700.0 * seconds;  // 70% of the uninterrupted run's training time
+  for (int attempt = 0;; ++attempt) {
+    fs::remove_all(dir);
+    const auto delay = std::chrono::milliseconds(
+        static_cast<long>(std::uniform_real_distribution<double>(0, limit_ms)(gen)));
+    INFO("SIGKILL " << delay.count() << " ms after the first training state (attempt " << attempt
+                    << ")");
+    if (run_and_kill(args, dir, delay)) {
+      CHECK(!fs::exists(dir / "result.json"));
+      std::cout << "killed " << delay.count() << " ms after the first training state of "
+                << dir.filename() << "\n";
+      break;
+    }
+    REQUIRE(attempt < 5);
+    limit_ms /= 2;
+  }
+  const auto r = cli(resume_args + " --resume");
+  INFO(r.out);
+  REQUIRE(r.code == 0);
+  CHECK(has(r.out, "resuming at"));
+  fs::remove(dir.string() + ".log");
+}
+
+std::vector<std::string> split_args(const std::string& s) {
+  std::vector<std::string> out;
+  std::stringstream in(s);
+  for (std::string w; in >> w;) out.push_back(w);
+  return out;
+}
+
+using E = apes::CorridorMaze<>;
+using Stage1Trainer = apes::methods::trainer_for<apes::Stage1, E, apes::methods::Policy,
+                                                 apes::methods::Stage1Priors>::type;
+
+/// A smoke stage-1 run for the stage-2 tests of this process.
+const fs::path& bc_run() {
+  static const fs::path dir = [] {
+    auto d = scratch("bc-from");
+    REQUIRE(cli("bc --preset smoke --seed 2 --out " + quoted(d)).code == 0);
+    return d;
+  }();
+  return dir;
+}
+
+}  // namespace
+
+TEST_CASE("apes bc killed at a random moment and resumed ends as an uninterrupted run") {
+  const auto whole = scratch("bc-whole"), cut = scratch("bc-cut");
+  const std::string common = "bc --preset smoke --seed 6 --out ";
+  REQUIRE(cli(common + quoted(whole)).code == 0);
+  const auto expected = read_json(whole / "result.json");
+  kill_and_resume(split_args(common + cut.string()), common + quoted(cut), cut,
+                  expected.at("train_seconds").get<double>());
+  CHECK(without_wall_clock(read_json(cut / "result.json")) == without_wall_clock(expected));
+  CHECK(file_bytes(cut / "attention.json") == file_bytes(whole / "attention.json"));
+  for (const auto& f : fs::directory_iterator(whole / "checkpoint")) {
+    INFO(f.path().filename());
+    CHECK(file_bytes(cut / "checkpoint" / f.path().filename()) == file_bytes(f.path()));
+  }
+  fs::remove_all(whole);
+  fs::remove_all(cut);
+}
+
+TEST_CASE("apes transfer killed at a random moment and resumed ends as an uninterrupted run") {
+  const auto whole = scratch("tr-whole"), cut = scratch("tr-cut");
+  for (const char* method : {"apes", "rec-sac"}) {
+    INFO(method);
+    const std::string common = std::string("transfer --task sparse-2 --method ") + method +
+                               " --preset smoke --seed 5 --from " + bc_run().string() + " --out ";
+    fs::remove_all(whole);
+    REQUIRE(cli(common + quoted(whole)).code == 0);
+    const auto expected = read_json(whole / "result.json");
+    kill_and_resume(split_args(common + cut.string()), common + quoted(cut), cut,
+                    expected.at("wall_seconds").get<double>());
+    CHECK(without_wall_clock(read_json(cut / "result.json")) == without_wall_clock(expected));
+    CHECK(metrics_without_seconds(cut / "metrics.csv") ==
+          metrics_without_seconds(whole / "metrics.csv"));
+    for (const auto& f : fs::directory_iterator(whole / "checkpoint")) {
+      INFO(f.path().filename());
+      CHECK(file_bytes(cut / "checkpoint" / f.path().filename()) == file_bytes(f.path()));
+    }
+  }
+  fs::remove_all(whole);
+  fs::remove_all(cut);
+}
+
+TEST_CASE("resuming refuses a run without a training state or with another config") {
+  const auto dir = scratch("refuse"), bare = scratch("refuse-bare");
+  const std::string bc = "bc --preset smoke --seed 1 --out ";
+  REQUIRE(cli(bc + quoted(dir)).code == 0);
+  const std::string result = file_bytes(dir / "result.json");
+
+  // A finished run: nothing to do, nothing rewritten.
+  auto r = cli(bc + quoted(dir) + " --resume");
+  CHECK(r.code == 0);
+  CHECK(has(r.out, "is finished"));
+  CHECK(file_bytes(dir / "result.json") == result);
+
+  // Another config (a key, or the seed) than the run's.
+  r = cli(bc + quoted(dir) + " --resume --set lr=0.001");
+  CHECK(r.code == 2);
+  CHECK(has(r.out, "differs from this command's at key 'lr'"));
+  r = cli("bc --preset smoke --seed 2 --out " + quoted(dir) + " --resume");
+  CHECK(r.code == 2);
+  CHECK(has(r.out, "key 'seed'"));
+  CHECK(file_bytes(dir / "result.json") == result);
+
+  // A directory with the run's config but no training state; and no run directory at all.
+  fs::create_directories(bare);
+  fs::copy_file(dir / "config.json", bare / "config.json");
+  r = cli(bc + quoted(bare) + " --resume");
+  CHECK(r.code == 2);
+  CHECK(has(r.out, "holds no training-state checkpoint"));
+  r = cli(bc + quoted(bare / "missing") + " --resume");
+  CHECK(r.code == 2);
+  CHECK(has(r.out, "config.json"));
+
+  // Stage 2: another method than the run's.
+  const auto tr = scratch("refuse-tr");
+  const std::string transfer = "transfer --task sparse-2 --preset smoke --seed 1 --from " +
+                               quoted(bc_run()) + " --out " + quoted(tr);
+  REQUIRE(cli(transfer + " --method apes").code == 0);
+  r = cli(transfer + " --method apes-h1 --resume");
+  CHECK(r.code == 2);
+  CHECK(has(r.out, "run.json differs from this command's at key 'method'"));
+  r = cli(transfer + " --method apes --resume");
+  CHECK(r.code == 0);
+  CHECK(has(r.out, "is finished"));
+  for (const auto& d : {dir, bare, tr}) fs::remove_all(d);
+}
+
+TEST_CASE("a NaN in a prior stops apes bc naming the module, the loss and the update") {
+  const auto dir = scratch("nan-bc");
+  // The prior is poisoned right after the training state of update 40 (the first at or after 30).
+  const auto r = cli("bc --preset smoke --seed 4 --out " + quoted(dir) + " --inject-nan 30");
+  INFO(r.out);
+  CHECK(r.code == 1);
+  CHECK(has(r.out, "numerical fault in prior apes: KL = nan"));
+  CHECK(has(r.out, "at update 41"));
+  CHECK(has(r.out, "the last good training state is in"));
+  CHECK(!fs::exists(dir / "result.json"));
+  // The last good training state loads into a trainer of the run's config and is finite.
+  apes::io::Stage1ConfigFile cfg;
+  apes::io::load_config(dir / "config.json", cfg);
+  Stage1Trainer t(cfg);
+  t.load_state(apes::io::Checkpoint::open(dir / "state", {"apes.stage1-state", 1, "corridor"}));
+  CHECK(t.updates() == 40);
+  for (const auto* p : t.prior<0>().parameters()) CHECK(p->value.allFinite());
+  fs::remove_all(dir);
+}
+
+TEST_CASE("a NaN in a critic stops apes transfer naming the module, the loss and the step") {
+  const auto dir = scratch("nan-tr");
+  const auto r = cli("transfer --task sparse-2 --method apes --preset smoke --seed 4 --from " +
+                     quoted(bc_run()) + " --out " + quoted(dir) + " --inject-nan 300");
+  INFO(r.out);
+  CHECK(r.code == 1);
+  CHECK(has(r.out, "numerical fault in critic: loss = nan"));
+  CHECK(has(r.out, "(env step "));
+  CHECK(!fs::exists(dir / "result.json"));
+  apes::io::Stage1ConfigFile bc;
+  apes::io::load_config(bc_run() / "config.json", bc);
+  apes::io::Stage2ConfigFile cfg;
+  apes::io::load_config(dir / "config.json", cfg);
+  const auto modules = apes::Stage1Modules::of(bc, bc_run() / "checkpoint");
+  apes::methods::Transfer<E, apes::methods::Apes> t(cfg, E::transfer_task("sparse-2"), &modules);
+  t.load_state(apes::io::Checkpoint::open(dir / "state", {"apes.stage2-state", 1, "corridor"}));
+  CHECK(t.env_steps() >= 300);  // the first episode end at or after env step 300
+  CHECK(t.env_steps() < 360);
+  for (const auto* p : t.critic().parameters()) CHECK(p->value.allFinite());
+  fs::remove_all(dir);
+}
+
+TEST_CASE("apes bc gives a bit-identical result.json for a seed and another for another seed") {
+  const auto a = scratch("det-a"), b = scratch("det-b"), c = scratch("det-c");
+  const std::string bc = "bc --preset smoke --out ";
+  REQUIRE(cli(bc + quoted(a) + " --seed 8").code == 0);
+  REQUIRE(cli(bc + quoted(b) + " --seed 8").code == 0);
+  REQUIRE(cli(bc + quoted(c) + " --seed 9").code == 0);
+  const auto ra = read_json(a / "result.json"), rb = read_json(b / "result.json"),
+             rc = read_json(c / "result.json");
+  CHECK(without_wall_clock(ra) == without_wall_clock(rb));
+  CHECK(ra.at("final_nll") != rc.at("final_nll"));
+  CHECK(ra.at("priors") != rc.at("priors"));
+  for (const auto& d : {a, b, c}) fs::remove_all(d);
+}
+#endif
