@@ -6,7 +6,7 @@ if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
 endif()
 set(apes_fuzz_flags -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined
     -fno-omit-frame-pointer -g -O1)
-foreach(name config checkpoint)
+foreach(name config checkpoint sweep_spec)
   add_executable(apes_fuzz_${name} fuzz_${name}.cpp)
   target_link_libraries(apes_fuzz_${name} PRIVATE apes::apes)
   target_compile_options(apes_fuzz_${name} PRIVATE -Wall -Wextra -Wpedantic ${apes_fuzz_flags})

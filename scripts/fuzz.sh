@@ -14,9 +14,9 @@ bash "$root/scripts/install-deps.sh" --fuzz
 cmake -S "$root" -B "$build" -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=Release \
   -DAPES_FUZZ=ON -DAPES_BUILD_TESTS=OFF -DAPES_BUILD_EXAMPLES=OFF -DAPES_BUILD_BENCHMARKS=OFF \
   -DAPES_WITH_STACK=OFF -DAPES_OPENMP=OFF >/dev/null
-cmake --build "$build" -j "$(nproc)" --target apes_fuzz_config apes_fuzz_checkpoint
+cmake --build "$build" -j "$(nproc)" --target apes_fuzz_config apes_fuzz_checkpoint apes_fuzz_sweep_spec
 status=0
-for target in config checkpoint; do
+for target in config checkpoint sweep_spec; do
   work="$build/fuzz/run-$target"
   rm -rf "$work"
   mkdir -p "$work/corpus"

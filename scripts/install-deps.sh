@@ -10,6 +10,11 @@ packages=(build-essential cmake g++ pkg-config libeigen3-dev libbullet-dev catch
 [ "${1:-}" = "--plots" ] && packages+=(python3-matplotlib)
 # --fuzz adds what scripts/fuzz.sh needs: clang and its libFuzzer and sanitizer runtimes.
 [ "${1:-}" = "--fuzz" ] && packages+=(clang libclang-rt-14-dev)
+# --libtorch adds what benchmarks/libtorch/ needs (scripts/bench_vs_libtorch.sh).
+[ "${1:-}" = "--libtorch" ] && packages+=(libtorch-dev)
+# --mpi adds OpenMPI, for `mpirun -n K apes sweep` (-DAPES_WITH_MPI=ON; scripts/test.sh runs a
+# sweep on two ranks).
+[ "${1:-}" = "--mpi" ] && packages+=(openmpi-bin libopenmpi-dev)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -9,8 +9,8 @@
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="$root/build"
-bash "$root/scripts/install-deps.sh"
-cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Release >/dev/null
+bash "$root/scripts/install-deps.sh" --mpi
+cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Release -DAPES_WITH_MPI=ON >/dev/null
 cmake --build "$build" -j "$(nproc)" --target apes_cli
 exec "$build/bin/apes" run --env corridor --task sparse-2 --method apes --method rec-sac \
   --preset quick --seed 0 --out "$root/runs/main" "$@"

@@ -7,3 +7,4 @@
 #include "apes/io/progress.hpp"
 #include "apes/io/stage1_config.hpp"
 #include "apes/io/stage2_config.hpp"
+#include "apes/io/sweep_spec.hpp"

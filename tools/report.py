@@ -1,0 +1,441 @@
+#!/usr/bin/env python3
+"""The paper's Tables 2, 3, 4 and 5 from sweep folders, beside the paper's numbers, with the
+trends checked, and the learning curves, attention maps and Figure 4 as PNGs.
+
+    /usr/bin/python3 tools/report.py DIR [DIR ...] --out REPORT.md [--plots PLOTDIR]
+                                     [--title TEXT]
+
+Each DIR is an `apes sweep --out` folder or a copy of its result files (tools/collect.py): every
+result.json below it counts, stage 1 (bc/<env>/seed-S/) and stage 2
+(<env>/<task>/<method>[@tag][+pretrained]/seed-S/). A run found in two DIRs counts once (the first).
+Every cell is the mean +- std over seeds of each seed's 100-episode mean return (n = seeds), then
+the paper's mean +- std over 7 seeds and the difference. Table 5 is the gain of starting pi^H from
+stage 1's pi^H: mean(+pretrained) - mean(default) per method and task. Needs python3-matplotlib
+for --plots (Debian's: run with /usr/bin/python3).
+"""
+import argparse
+import glob
+import json
+import math
+import os
+import sys
+
+# The paper's numbers: mean, std over 7 seeds (Tables 2, 3, 5), and Table 4's max/min scores.
+PAPER_T2 = {
+    "apes": {"sparse-2": (0.92, 0.04), "semi-sparse-4": (7.03, 0.06), "blocks-4": (3.36, 0.12)},
+    "apes-h20": {"sparse-2": (0.15, 0.07), "semi-sparse-4": (3.79, 0.14), "blocks-4": (1.10, 0.31)},
+    "apes-h10": {"sparse-2": (0.25, 0.07), "semi-sparse-4": (4.12, 0.41), "blocks-4": (1.25, 0.19)},
+    "apes-h1": {"sparse-2": (0.80, 0.02), "semi-sparse-4": (6.33, 0.13), "blocks-4": (3.13, 0.09)},
+    "apes-s": {"sparse-2": (0.00, 0.00), "semi-sparse-4": (2.96, 0.32), "blocks-4": (2.05, 0.11)},
+    "apes-no-prior": {"sparse-2": (0.00, 0.00), "semi-sparse-4": (2.30, 0.11),
+                      "blocks-4": (0.00, 0.00)},
+    "hier-rec-sac": {"sparse-2": (0.00, 0.00), "semi-sparse-4": (0.07, 0.02),
+                     "blocks-4": (0.01, 0.00)},
+    "rec-sac": {"sparse-2": (0.00, 0.00), "semi-sparse-4": (0.08, 0.01), "blocks-4": (0.01, 0.00)},
+    "apes-h1-kl-a": {"sparse-2": (0.75, 0.07), "semi-sparse-4": (5.65, 0.13)},
+    "apes-h1-flat": {"sparse-2": (0.06, 0.03), "semi-sparse-4": (4.42, 0.41)},
+}
+PAPER_T4 = {  # prior: {env: (H(m) log10, KL(pi^H || pi^H_0))}
+    "apes": {"corridor": (0.26, 0.16), "stack": (1.20, 0.49)},
+    "apes-h20": {"corridor": (2.08, 0.11), "stack": (2.26, 0.47)},
+    "apes-h10": {"corridor": (1.78, 0.12), "stack": (1.96, 0.49)},
+    "apes-h1": {"corridor": (0.78, 0.22), "stack": (0.95, 0.65)},
+    "apes-s": {"corridor": (0.70, 0.81), "stack": (0.70, 0.75)},
+}
+PAPER_T5 = {  # additional return from a pretrained pi^H
+    "apes-h20": {"sparse-2": (0.28, 0.03), "semi-sparse-4": (0.12, 0.22), "blocks-4": (0.84, 0.06)},
+    "apes-h10": {"sparse-2": (0.24, 0.07), "semi-sparse-4": (0.62, 0.30), "blocks-4": (1.20, 0.31)},
+    "apes-h1": {"sparse-2": (0.13, 0.02), "semi-sparse-4": (0.34, 0.32), "blocks-4": (0.22, 0.24)},
+    "apes-s": {"sparse-2": (0.00, 0.00), "semi-sparse-4": (0.48, 0.21), "blocks-4": (0.00, 0.17)},
+    "apes-no-prior": {"sparse-2": (0.00, 0.00), "semi-sparse-4": (0.09, 0.08),
+                      "blocks-4": (0.49, 0.26)},
+    "hier-rec-sac": {"sparse-2": (0.00, 0.00), "semi-sparse-4": (0.02, 0.03),
+                     "blocks-4": (0.00, 0.01)},
+    "rec-sac": {"sparse-2": (0.00, 0.00), "semi-sparse-4": (0.27, 0.13), "blocks-4": (0.19, 0.05)},
+}
+TASKS = [("corridor", "sparse-2"), ("corridor", "semi-sparse-4"), ("stack", "blocks-4")]
+TABLE2 = ["apes", "apes-h20", "apes-h10", "apes-h1", "apes-s", "apes-no-prior", "hier-rec-sac",
+          "rec-sac"]
+TABLE3 = ["apes-h1", "apes-h1-kl-a", "apes-h1-flat"]
+TABLE4 = ["apes", "apes-h20", "apes-h10", "apes-h1", "apes-s"]
+TABLE5 = ["apes-h20", "apes-h10", "apes-h1", "apes-s", "apes-no-prior", "hier-rec-sac", "rec-sac"]
+NAMES = {"apes": "APES", "apes-h20": "APES-H20", "apes-h10": "APES-H10", "apes-h1": "APES-H1",
+         "apes-s": "APES-S", "apes-no-prior": "APES-no_prior", "hier-rec-sac": "Hier-RecSAC",
+         "rec-sac": "RecSAC", "apes-h1-kl-a": "APES-H1-KL-a", "apes-h1-flat": "APES-H1-flat"}
+
+
+def variant_of(path, r):
+    """The run's variant: its folder name (method[@tag][+pretrained]) when it has one."""
+    parts = os.path.normpath(path).split(os.sep)
+    folder = parts[-3] if parts[-1] == "result.json" else parts[-2]
+    if folder.startswith(r["method"]):
+        return folder
+    return r["method"] + ("+pretrained" if r.get("pretrained_high_level") else "")
+
+
+def load(dirs):
+    """stage1: {env: {seed: result}}, stage2: {(env, task, variant): {seed: result}}."""
+    stage1, stage2, sources = {}, {}, {}
+    for d in dirs:
+        files = sorted(glob.glob(os.path.join(d, "**", "*.json"), recursive=True))
+        for f in files:
+            base = os.path.basename(f)
+            if base.startswith(("sweep-", "spec-")) or base in ("config.json", "run.json",
+                                                                  "attention.json", "manifest.json"):
+                continue
+            try:
+                with open(f) as fh:
+                    r = json.load(fh)
+            except (OSError, json.JSONDecodeError) as e:
+                print(f"report: skipping {f}: {e}", file=sys.stderr)
+                continue
+            if not isinstance(r, dict) or "seed" not in r:
+                continue
+            if "priors" in r:
+                key, table = r.get("env", "corridor"), stage1
+                r["_attention"] = os.path.join(os.path.dirname(f), "attention.json")
+            elif "method" in r and "task" in r:
+                key, table = (r.get("env", "corridor"), r["task"], variant_of(f, r)), stage2
+            else:
+                continue
+            seeds = table.setdefault(key, {})
+            if r["seed"] in seeds:
+                print(f"report: {f} repeats {key} seed {r['seed']} of {sources[(key, r['seed'])]};"
+                      " the first counts", file=sys.stderr)
+                continue
+            seeds[r["seed"]] = r
+            sources[(key, r["seed"])] = f
+    return stage1, stage2
+
+
+def stats(values):
+    if not values:
+        return None
+    m = sum(values) / len(values)
+    return m, math.sqrt(sum((v - m) ** 2 for v in values) / len(values)), len(values)
+
+
+def returns(stage2, env, task, variant):
+    return [r["return_mean"] for _, r in sorted(stage2.get((env, task, variant), {}).items())]
+
+
+def cell(s, digits=2):
+    return "—" if s is None else f"{s[0]:.{digits}f} ± {s[1]:.{digits}f} ({s[2]})"
+
+
+def diff(s, paper):
+    return "" if s is None or paper is None else f"{s[0] - paper[0]:+.2f}"
+
+
+def tasks_present(stage2):
+    return [(e, t) for e, t in TASKS if any(k[0] == e and k[1] == t for k in stage2)]
+
+
+def return_table(stage2, methods, paper, tasks, variant=lambda m: m):
+    head = "| method | " + " | ".join(f"{t}: ours | paper | diff" for _, t in tasks) + " |"
+    rows = [head, "|---|" + "---:|---:|---:|" * len(tasks)]
+    for m in methods:
+        cells = []
+        for env, task in tasks:
+            s = stats(returns(stage2, env, task, variant(m)))
+            p = paper.get(m, {}).get(task)
+            cells += [cell(s), "—" if p is None else f"{p[0]:.2f} ± {p[1]:.2f}", diff(s, p)]
+        rows.append(f"| {NAMES.get(m, m)} | " + " | ".join(cells) + " |")
+    return rows
+
+
+def mean_of(stage2, env, task, m):
+    s = stats(returns(stage2, env, task, m))
+    return None if s is None else s[0]
+
+
+def check(text, ok):
+    if ok is None:
+        return f"- not measured: {text}"
+    return f"- {'**holds**' if ok else '**does not hold**'}: {text}"
+
+
+def trends(stage2, stage1):
+    out = []
+    c = "corridor"
+    m = {(t, k): mean_of(stage2, c, t, k) for t in ("sparse-2", "semi-sparse-4")
+         for k in TABLE2 + TABLE3}
+
+    def have(*keys):
+        return all(m.get(k) is not None for k in keys)
+
+    def fmt(t, k):
+        return f"{NAMES[k]} {m[(t, k)]:.2f}"
+
+    for t, target in (("sparse-2", 0.85), ("semi-sparse-4", 6.5)):
+        k = (t, "apes")
+        out.append(check(f"APES ≥ {target} on {t} (issue 5's target; paper "
+                         f"{PAPER_T2['apes'][t][0]:.2f})" + (f": {m[k]:.2f}" if have(k) else ""),
+                         m[k] >= target if have(k) else None))
+    for t in ("sparse-2", "semi-sparse-4"):
+        abl = ["apes-h20", "apes-h10", "apes-h1", "apes-s", "apes-no-prior"]
+        keys = [(t, k) for k in ["apes"] + abl]
+        ok = all(m[(t, "apes")] >= m[(t, k)] for k in abl) if have(*keys) else None
+        detail = ", ".join(fmt(t, k) for k in ["apes"] + abl) if have(*keys) else ""
+        out.append(check(f"APES ≥ every ablation on {t}" + (f" ({detail})" if detail else ""), ok))
+    t = "sparse-2"
+    keys = [(t, k) for k in ("apes-h1", "apes-h10", "apes-h20", "apes-s")]
+    out.append(check(
+        "APES-H1 above APES-H10, APES-H20 and APES-S on sparse-2" +
+        (" (" + ", ".join(fmt(t, k[1]) for k in keys) + ")" if have(*keys) else ""),
+        all(m[keys[0]] > m[k] for k in keys[1:]) if have(*keys) else None))
+    keys = [(t, k) for k in ("apes-no-prior", "hier-rec-sac", "rec-sac")]
+    out.append(check(
+        "APES-no_prior, Hier-RecSAC and RecSAC near 0 (< 0.1) on sparse-2" +
+        (" (" + ", ".join(fmt(t, k[1]) for k in keys) + ")" if have(*keys) else ""),
+        all(m[k] < 0.1 for k in keys) if have(*keys) else None))
+    t = "semi-sparse-4"
+    keys = [(t, k) for k in ("apes-h1-flat", "apes-h1-kl-a", "apes-h1")]
+    out.append(check(
+        "APES-H1-flat < APES-H1-KL-a ≤ APES-H1 on semi-sparse-4 (Table 3)" +
+        (" (" + ", ".join(fmt(t, k[1]) for k in keys) + ")" if have(*keys) else ""),
+        m[keys[0]] < m[keys[1]] <= m[keys[2]] if have(*keys) else None))
+    for env in ("corridor", "stack"):
+        kl = {p: stats(prior_values(stage1, env, p, "kl")) for p in TABLE4}
+        h = {p: stats(prior_values(stage1, env, p, "mask_entropy_log10")) for p in TABLE4}
+        if all(kl[p] is None for p in TABLE4):
+            continue
+        order = ["apes-s", "apes-h1", "apes-h10", "apes-h20"]
+        ok = all(kl[a][0] >= kl[b][0] for a, b in zip(order, order[1:])) \
+            if all(kl[p] for p in order) else None
+        out.append(check(f"{env}, Table 4: the distillation loss falls as the prior sees more "
+                         "(S ≥ H1 ≥ H10 ≥ H20)" + (" (" + ", ".join(
+                             f"{NAMES[p]} {kl[p][0]:.2f}" for p in order) + ")" if ok is not None
+                             else ""), ok))
+        if h["apes"] and h["apes-h1"] and kl["apes"] and kl["apes-h1"]:
+            out.append(check(
+                f"{env}, Table 4: APES attends to less than APES-H1 (H(m) {h['apes'][0]:.2f} vs "
+                f"{h['apes-h1'][0]:.2f}) at a lower distillation loss ({kl['apes'][0]:.2f} vs "
+                f"{kl['apes-h1'][0]:.2f})",
+                h["apes"][0] < h["apes-h1"][0] and kl["apes"][0] < kl["apes-h1"][0]))
+    g = {k: gain(stage2, "corridor", "sparse-2", k) for k in ("apes-h20", "apes-h1", "apes-s")}
+    out.append(check(
+        "Table 5 on sparse-2: a prior that sees more gains more from a pretrained pi^H "
+        "(H20 ≥ H1 ≥ S)" + (" (" + ", ".join(f"{NAMES[k]} {g[k][0]:+.2f}" for k in g) + ")"
+                           if all(g.values()) else ""),
+        g["apes-h20"][0] >= g["apes-h1"][0] >= g["apes-s"][0] if all(g.values()) else None))
+    return out
+
+
+def prior_values(stage1, env, prior, key):
+    return [r["priors"][prior][key] for _, r in sorted(stage1.get(env, {}).items())
+            if prior in r.get("priors", {})]
+
+
+def gain(stage2, env, task, m):
+    """Mean and std of (pretrained - default) over the seeds that have both, and n."""
+    a = stage2.get((env, task, m + "+pretrained"), {})
+    b = stage2.get((env, task, m), {})
+    d = [a[s]["return_mean"] - b[s]["return_mean"] for s in sorted(a) if s in b]
+    return stats(d)
+
+
+def table4(stage1):
+    envs = [e for e in ("corridor", "stack") if e in stage1]
+    head = "| prior | " + " | ".join(f"{e}: H(m) ours | paper | KL ours | paper" for e in envs) + " |"
+    rows = [head, "|---|" + "---:|---:|---:|---:|" * len(envs)]
+    for p in TABLE4:
+        cells = []
+        for e in envs:
+            h = stats(prior_values(stage1, e, p, "mask_entropy_log10"))
+            kl = stats(prior_values(stage1, e, p, "kl"))
+            ph, pk = PAPER_T4[p][e]
+            cells += [cell(h), f"{ph:.2f}", cell(kl), f"{pk:.2f}"]
+        rows.append(f"| {NAMES[p]} | " + " | ".join(cells) + " |")
+    return rows, envs
+
+
+def table5(stage2, tasks):
+    head = "| method | " + " | ".join(f"{t}: gain ours | paper | diff" for _, t in tasks) + " |"
+    rows = [head, "|---|" + "---:|---:|---:|" * len(tasks)]
+    for m in TABLE5:
+        cells = []
+        for env, task in tasks:
+            s = gain(stage2, env, task, m)
+            p = PAPER_T5[m].get(task)
+            cells += [cell(s), f"{p[0]:.2f} ± {p[1]:.2f}", diff(s, p)]
+        rows.append(f"| {NAMES[m]} | " + " | ".join(cells) + " |")
+    return rows
+
+
+def cost_table(stage1, stage2):
+    rows = ["| run | seeds | env steps (or updates) | wall s per run (mean) |", "|---|---:|---:|---:|"]
+    for env, runs in sorted(stage1.items()):
+        w = [r["train_seconds"] for r in runs.values()]
+        u = sorted({r["updates"] for r in runs.values()})
+        rows.append(f"| stage 1, {env} | {len(w)} | {'/'.join(map(str, u))} updates | "
+                    f"{sum(w) / len(w):.0f} |")
+    for (env, task, v), runs in sorted(stage2.items()):
+        w = [r["wall_seconds"] for r in runs.values()]
+        steps = sorted({r["env_steps"] for r in runs.values()})
+        st = f"{steps[0]}" if len(steps) == 1 else f"{steps[0]}–{steps[-1]}"
+        rows.append(f"| {env} {task} {v} | {len(w)} | {st} | {sum(w) / len(w):.0f} |")
+    return rows
+
+
+def plots(stage1, stage2, plot_dir, prefix):
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        print("report: matplotlib missing (apt-get install python3-matplotlib); no plots",
+              file=sys.stderr)
+        return []
+    os.makedirs(plot_dir, exist_ok=True)
+    made = []
+    for env, task in tasks_present(stage2):
+        fig, ax = plt.subplots(figsize=(7, 4.2))
+        for (e, t, v), runs in sorted(stage2.items()):
+            if (e, t) != (env, task) or "@" in v:
+                continue
+            curves = [r["curve"] for r in runs.values() if r.get("curve")]
+            if not curves:
+                continue
+            n = min(len(c) for c in curves)
+            xs = [curves[0][i][0] for i in range(n)]
+            ys = [[c[i][1] for c in curves] for i in range(n)]
+            mu = [sum(y) / len(y) for y in ys]
+            sd = [math.sqrt(sum((a - m) ** 2 for a in y) / len(y)) for y, m in zip(ys, mu)]
+            line, = ax.plot(xs, mu, label=f"{NAMES.get(v, v)} ({len(curves)})",
+                            linestyle="--" if "+pretrained" in v else "-")
+            ax.fill_between(xs, [m - s for m, s in zip(mu, sd)], [m + s for m, s in zip(mu, sd)],
+                            color=line.get_color(), alpha=0.12)
+        ax.set_xlabel("env steps")
+        ax.set_ylabel("return (mean over seeds ± std)")
+        ax.set_title(f"{env} {task}: learning curves")
+        ax.legend(fontsize=7, ncol=2)
+        name = os.path.join(plot_dir, f"{prefix}curves-{env}-{task}.png")
+        fig.tight_layout()
+        fig.savefig(name, dpi=110)
+        plt.close(fig)
+        made.append(name)
+    # Figure 4: distillation loss (stage 1) vs transfer gain (Table 5), fitted second-order curve.
+    points = []
+    for env, task in tasks_present(stage2):
+        for p in ("apes-h20", "apes-h10", "apes-h1", "apes-s"):
+            g = gain(stage2, env, task, p)
+            kl = stats(prior_values(stage1, env, p, "kl"))
+            if g and kl:
+                points.append((env, task, p, kl[0], g[0]))
+    if points:
+        fig, ax = plt.subplots(figsize=(6, 4.2))
+        for env, task in tasks_present(stage2):
+            pts = [(x, y, p) for e, t, p, x, y in points if (e, t) == (env, task)]
+            if not pts:
+                continue
+            sc = ax.scatter([x for x, _, _ in pts], [y for _, y, _ in pts], label=f"{env} {task}")
+            for x, y, p in pts:
+                ax.annotate(NAMES[p].replace("APES-", ""), (x, y), fontsize=7)
+            if len(pts) >= 3:
+                a, b, c = polyfit2([x for x, _, _ in pts], [y for _, y, _ in pts])
+                lo, hi = min(x for x, _, _ in pts), max(x for x, _, _ in pts)
+                xs = [lo + (hi - lo) * i / 50 for i in range(51)]
+                ax.plot(xs, [a * x * x + b * x + c for x in xs], color=sc.get_facecolor()[0],
+                        alpha=0.6)
+        ax.set_xlabel("distillation loss KL(pi^H || pi^H_0) at the end of stage 1")
+        ax.set_ylabel("transfer gain of a pretrained pi^H")
+        ax.set_title("Figure 4: expressivity vs transferability")
+        ax.legend(fontsize=7)
+        name = os.path.join(plot_dir, f"{prefix}figure4.png")
+        fig.tight_layout()
+        fig.savefig(name, dpi=110)
+        plt.close(fig)
+        made.append(name)
+    # The attention map of each env's first stage-1 seed (tools/plot_attention.py).
+    here = os.path.dirname(os.path.abspath(__file__))
+    for env, runs in sorted(stage1.items()):
+        first = runs[min(runs)]
+        if os.path.isfile(first["_attention"]):
+            name = os.path.join(plot_dir, f"{prefix}attention-{env}.png")
+            code = os.system(f"'{sys.executable}' '{here}/plot_attention.py' "
+                             f"'{first['_attention']}' -o '{name}' > /dev/null")
+            if code == 0:
+                made.append(name)
+    return made
+
+
+def polyfit2(xs, ys):
+    """Least-squares y = a x^2 + b x + c (normal equations, 3x3, Cramer's rule)."""
+    s = [sum(x ** k for x in xs) for k in range(5)]
+    t = [sum(y * x ** k for x, y in zip(xs, ys)) for k in range(3)]
+    m = [[s[4], s[3], s[2]], [s[3], s[2], s[1]], [s[2], s[1], s[0]]]
+    r = [t[2], t[1], t[0]]
+
+    def det(a):
+        return (a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1]) -
+                a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0]) +
+                a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0]))
+    d = det(m)
+    if abs(d) < 1e-12:
+        return 0.0, 0.0, sum(ys) / len(ys)
+    out = []
+    for i in range(3):
+        a = [row[:] for row in m]
+        for j in range(3):
+            a[j][i] = r[j]
+        out.append(det(a) / d)
+    return tuple(out)
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    ap.add_argument("dirs", nargs="+", help="sweep folders (or copies of their result files)")
+    ap.add_argument("--out", required=True, help="the markdown report to write")
+    ap.add_argument("--plots", help="folder for the PNGs (default: beside --out)")
+    ap.add_argument("--prefix", default="", help="prefix of the PNG names")
+    ap.add_argument("--title", default="Reproduction report")
+    a = ap.parse_args()
+    for d in a.dirs:
+        if not os.path.isdir(d):
+            sys.exit(f"report: error: {d}: no such folder")
+    stage1, stage2 = load(a.dirs)
+    if not stage1 and not stage2:
+        sys.exit(f"report: error: no result.json of apes bc or apes transfer under {a.dirs}")
+    presets = sorted({r.get("preset", "?") for runs in list(stage1.values()) +
+                      list(stage2.values()) for r in runs.values()})
+    if len(presets) > 1:
+        sys.exit(f"report: error: the folders hold runs of several presets ({', '.join(presets)});"
+                 " report one preset at a time")
+    tasks = tasks_present(stage2)
+    lines = [f"# {a.title}", "",
+             f"Generated by `/usr/bin/python3 tools/report.py {' '.join(a.dirs)} --out {a.out}`"
+             f" from {sum(len(v) for v in stage1.values())} stage-1 and "
+             f"{sum(len(v) for v in stage2.values())} stage-2 runs (preset: {', '.join(presets)}).",
+             "Each cell: mean ± std over seeds of each run's 100-episode mean return (n seeds); "
+             "the paper's: mean ± std over 7 seeds.", ""]
+    if stage2:
+        lines += ["## Trends", ""] + trends(stage2, stage1) + [""]
+        lines += ["## Table 2: transfer results", ""] + return_table(stage2, TABLE2, PAPER_T2, tasks)
+        lines += ["", "## Table 3: hierarchy ablation", ""]
+        lines += return_table(stage2, TABLE3, PAPER_T2, [t for t in tasks if t[0] == "corridor"])
+        if any(v.endswith("+pretrained") for _, _, v in stage2):
+            lines += ["", "## Table 5: covariate shift (gain of a pretrained pi^H over a random one;"
+                      " seeds with both runs)", ""] + table5(stage2, tasks)
+    if stage1:
+        rows, _ = table4(stage1)
+        lines += ["", "## Table 4: mask entropy H(m) (log10) and distillation loss "
+                  "KL(pi^H || pi^H_0) at the end of stage 1", ""] + rows
+    lines += ["", "## Cost per run", ""] + cost_table(stage1, stage2)
+    plot_dir = a.plots or os.path.dirname(os.path.abspath(a.out))
+    made = plots(stage1, stage2, plot_dir, a.prefix)
+    if made:
+        lines += ["", "## Figures", ""]
+        rel = os.path.relpath(plot_dir, os.path.dirname(os.path.abspath(a.out)))
+        lines += [f"![{os.path.basename(p)}]({os.path.join(rel, os.path.basename(p))})"
+                  for p in made]
+    text = "\n".join(lines) + "\n"
+    tmp = a.out + ".tmp"
+    with open(tmp, "w") as f:
+        f.write(text)
+    os.replace(tmp, a.out)
+    print(text)
+
+
+if __name__ == "__main__":
+    main()
