@@ -13,3 +13,10 @@ foreach(src ${apes_benchmarks})
     target_link_libraries(${name} PRIVATE apes::stack)
   endif()
 endforeach()
+
+# benchmarks/libtorch/: the attention prior's step in libtorch, next to bench_attention_prior
+# (scripts/bench_vs_libtorch.sh). Off by default; neither the default build nor CI needs libtorch.
+option(APES_BENCH_LIBTORCH "Build benchmarks/libtorch/ (needs libtorch-dev)" OFF)
+if(APES_BENCH_LIBTORCH)
+  add_subdirectory(libtorch)
+endif()
