@@ -409,8 +409,8 @@ def main():
              f"{sum(len(v) for v in stage2.values())} stage-2 runs (preset: {', '.join(presets)}).",
              "Each cell: mean ± std over seeds of each run's 100-episode mean return (n seeds); "
              "the paper's: mean ± std over 7 seeds.", ""]
+    lines += ["## Trends", ""] + trends(stage2, stage1) + [""]
     if stage2:
-        lines += ["## Trends", ""] + trends(stage2, stage1) + [""]
         lines += ["## Table 2: transfer results", ""] + return_table(stage2, TABLE2, PAPER_T2, tasks)
         lines += ["", "## Table 3: hierarchy ablation", ""]
         lines += return_table(stage2, TABLE3, PAPER_T2, [t for t in tasks if t[0] == "corridor"])
