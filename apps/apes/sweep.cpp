@@ -43,6 +43,7 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <span>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -50,6 +51,7 @@
 
 #include "apes/algo/stage1_config.hpp"
 #include "apes/algo/stage2_config.hpp"
+#include "apes/core/file.hpp"
 #include "apes/env/corridor_maze.hpp"
 #include "apes/io/json_file.hpp"
 #include "apes/io/progress.hpp"
@@ -121,7 +123,7 @@ io::SweepCatalog catalog() {
 /// Builds every run's config as the child will (preset, then the spec's overrides) so that a typo
 /// in an override is reported before the first run starts.
 void check_overrides(const io::SweepSpec& spec, const std::vector<PlannedRun>& runs,
-                     const std::string& where) {
+                     const io::SweepCatalog& catalog, const std::string& where) {
   const auto fail = [&](const std::string& what, const Error& e) {
     throw InputError(what + ": " + e.what(), where);
   };
@@ -140,8 +142,8 @@ void check_overrides(const io::SweepSpec& spec, const std::vector<PlannedRun>& r
       }
       continue;
     }
-    bool needs_prior = !r.from.empty() && !r.pretrained_high_level;
-    for (const auto& m : catalog().methods)
+    bool needs_prior = false;  // expand() checked that the method is in the catalog
+    for (const auto& m : catalog.methods)
       if (m.name == r.method) needs_prior = m.needs_stage1;
     const std::string key =
         std::to_string(r.group) + "/" + r.task + "/" + (needs_prior ? "1" : "0");
@@ -356,8 +358,9 @@ class Sweep {
     const fs::path result = dir_ / r.plan.id / "result.json";
     if (code == 0 && !result_text.empty() && !fs::exists(result)) {
       fs::create_directories(result.parent_path());
-      std::ofstream(result.string() + ".gathered", std::ios::binary) << result_text;
-      fs::rename(result.string() + ".gathered", result);
+      write_file_atomically(
+          result,
+          std::span(reinterpret_cast<const std::uint8_t*>(result_text.data()), result_text.size()));
     }
     if (code == 0 && fs::exists(result)) {
       r.status = Status::done;
@@ -836,8 +839,9 @@ int run_sweep(const SweepOptions& o) {
                        "'; valid presets: paper, quick, smoke");
     spec.preset = o.preset;
   }
-  std::vector<PlannedRun> plan = io::expand(spec, catalog(), o.spec);
-  check_overrides(spec, plan, o.spec);
+  const io::SweepCatalog known = catalog();
+  std::vector<PlannedRun> plan = io::expand(spec, known, o.spec);
+  check_overrides(spec, plan, known, o.spec);
 
   int rank = 0, ranks = 1;
 #ifdef APES_WITH_MPI
