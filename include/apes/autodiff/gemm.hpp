@@ -8,15 +8,33 @@
 // `level3_blocking` whose buffers only grow, so after the first call of a given shape no
 // product allocates. The arithmetic is Eigen's sequential Goto algorithm
 // (`general_matrix_matrix_product::run`), so results match Eigen's product bit for bit when one
-// thread is used. With OpenMP the output is split into independent row or column panels, one
-// per thread (the operand packed twice is the smaller one); one thread count is used for all
-// large products so libgomp reuses its team (a changing count makes libgomp allocate).
+// thread is used. With OpenMP builds the output of a large product is split into independent row
+// or column panels, one per thread (the operand packed twice is the smaller one), as many as
+// Eigen::nbThreads() (OMP_NUM_THREADS, omp_set_num_threads, Eigen::setNbThreads).
+//
+// The panels run on the workspace's own helper threads (GemmPool below), not in an OpenMP
+// parallel region. libgomp's threads spin for about 300,000 pause instructions (milliseconds on
+// this machine) after every region before they sleep, and when other processes want the cores
+// that spinning takes CPU time from the thread with work and from the neighbours: on a 2-core
+// machine shared with two compilers, a 128-row training step of the attention prior took
+// 96 ms with two OpenMP threads against 4 ms with one (docs/performance.md, "Attention prior").
+// The helpers spin for at most 50 µs, then sleep in the kernel, and the calling thread claims
+// panels too, so a helper that the scheduler has not run yet is never waited for: the caller
+// computes its panel itself. Each panel is always computed the same way (same bounds, same
+// kernel, same packing buffers: panel t's), whichever thread takes it, so results do not
+// depend on scheduling and are those of the OpenMP version this replaced, and a later call
+// never finds a thread whose buffers have not grown yet (a helper that sat out the first call
+// would otherwise allocate in a later one).
 #pragma once
 
 #include <Eigen/Core>
 #include <algorithm>
+#include <atomic>
+#include <chrono>
 #include <cstddef>
+#include <cstdint>
 #include <memory>
+#include <thread>
 #include <vector>
 
 #include "apes/core/types.hpp"
@@ -79,8 +97,121 @@ class PersistentBlocking : public Eigen::internal::level3_blocking<S, S> {
 
 }  // namespace detail
 
-/// Per-thread packing buffers for `gemm`. A Tape owns one; keep one alongside any loop that
-/// calls `gemm` directly.
+namespace detail {
+
+/// Helper threads that run the chunks of one job together with the calling thread.
+///
+/// run(task, ctx, chunks) calls task(ctx, c) once for every chunk c in [0, chunks); the caller
+/// and the helpers each claim the next unclaimed chunk until none are left, so which thread runs
+/// a chunk varies from call to call: a task must keep per-chunk state by chunk, never by thread
+/// (gemm's packing buffers are the panel's, so they have grown for every panel after one call). The caller returns when every chunk is done. A job is
+/// published as one 64-bit word (generation << 32 | next chunk), so a helper that wakes late
+/// sees a later generation (or no chunk left) and does nothing. Helpers spin for kSpin after a
+/// job, then sleep on the word (std::atomic::wait, a futex); the caller waits the same way for
+/// chunks a helper is still computing. Not for concurrent use: one caller at a time.
+class GemmPool {
+ public:
+  using Task = void (*)(void* ctx, int chunk);
+
+  explicit GemmPool(int helpers) {
+    threads_.reserve(std::size_t(helpers));
+    for (int i = 0; i < helpers; ++i) threads_.emplace_back([this] { serve(); });
+  }
+  GemmPool(const GemmPool&) = delete;
+  GemmPool& operator=(const GemmPool&) = delete;
+  ~GemmPool() {
+    stop_.store(true, std::memory_order_relaxed);
+    state_.fetch_add(kGeneration, std::memory_order_release);
+    state_.notify_all();
+    for (std::thread& t : threads_) t.join();
+  }
+
+  int helpers() const { return int(threads_.size()); }
+
+  void run(Task task, void* ctx, int chunks) {
+    task_.store(task, std::memory_order_relaxed);
+    ctx_.store(ctx, std::memory_order_relaxed);
+    chunks_.store(chunks, std::memory_order_relaxed);
+    done_.store(0, std::memory_order_relaxed);
+    const std::uint64_t gen =
+        (state_.load(std::memory_order_relaxed) & kGenerationMask) + kGeneration;
+    state_.store(gen, std::memory_order_release);  // chunk 0 is next
+    state_.notify_all();
+    work(gen);
+    int d = done_.load(std::memory_order_acquire);
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int i = 0; d < chunks; ++i) {
+      if (i % 64 == 63 && std::chrono::steady_clock::now() - t0 > kSpin) {
+        done_.wait(d, std::memory_order_acquire);
+      } else {
+        pause();
+      }
+      d = done_.load(std::memory_order_acquire);
+    }
+  }
+
+ private:
+  static constexpr std::uint64_t kGeneration = std::uint64_t(1) << 32;
+  static constexpr std::uint64_t kGenerationMask = ~(kGeneration - 1);
+  static constexpr std::chrono::microseconds kSpin{50};
+
+  static void pause() {
+#if defined(__x86_64__) || defined(__i386__)
+    __builtin_ia32_pause();
+#endif
+  }
+
+  /// Claims and runs chunks of generation `gen` until none are left (or a later job started).
+  void work(std::uint64_t gen) {
+    std::uint64_t s = state_.load(std::memory_order_acquire);
+    for (;;) {
+      if ((s & kGenerationMask) != gen) return;
+      const int chunk = int(s & ~kGenerationMask);
+      if (chunk >= chunks_.load(std::memory_order_relaxed)) return;
+      if (state_.compare_exchange_weak(s, s + 1, std::memory_order_acq_rel,
+                                       std::memory_order_acquire)) {
+        // A claimed chunk keeps its job alive: task_ and ctx_ are this generation's.
+        task_.load(std::memory_order_relaxed)(ctx_.load(std::memory_order_relaxed), chunk);
+        done_.fetch_add(1, std::memory_order_acq_rel);
+        done_.notify_all();
+        s = state_.load(std::memory_order_acquire);
+      }
+    }
+  }
+
+  void serve() {
+    std::uint64_t seen = state_.load(std::memory_order_acquire) & kGenerationMask;
+    auto idle_since = std::chrono::steady_clock::now();
+    for (int i = 0;; ++i) {
+      const std::uint64_t s = state_.load(std::memory_order_acquire);
+      if (stop_.load(std::memory_order_relaxed)) return;
+      if ((s & kGenerationMask) != seen) {
+        seen = s & kGenerationMask;
+        work(seen);
+        idle_since = std::chrono::steady_clock::now();
+        i = 0;
+      } else if (i % 64 == 63 && std::chrono::steady_clock::now() - idle_since > kSpin) {
+        state_.wait(s, std::memory_order_acquire);
+      } else {
+        pause();
+      }
+    }
+  }
+
+  std::vector<std::thread> threads_;
+  std::atomic<std::uint64_t> state_{0};
+  std::atomic<int> done_{0};
+  std::atomic<int> chunks_{0};
+  std::atomic<Task> task_{nullptr};
+  std::atomic<void*> ctx_{nullptr};
+  std::atomic<bool> stop_{false};
+};
+
+}  // namespace detail
+
+/// Packing buffers for `gemm` (one per panel of a parallel product) and the helper threads of
+/// its parallel products (started on the first product that uses them). A Tape owns one; keep
+/// one alongside any loop that calls `gemm` directly.
 template <class S>
 class GemmWorkspace {
  public:
@@ -88,12 +219,20 @@ class GemmWorkspace {
   GemmWorkspace(GemmWorkspace&&) noexcept = default;
   GemmWorkspace& operator=(GemmWorkspace&&) noexcept = default;
 
-  /// Makes room for `threads` per-thread blockings (allocates only when it grows).
+  /// Makes room for `threads` panels' blockings (allocates only when it grows).
   void reserve_threads(int threads) {
     while (int(blocks_.size()) < threads)
       blocks_.push_back(std::make_unique<detail::PersistentBlocking<S>>());
   }
   detail::PersistentBlocking<S>& thread(int t) { return *blocks_[std::size_t(t)]; }
+  /// A pool with at least `helpers` helper threads (a larger one is started when needed).
+  detail::GemmPool& pool(int helpers) {
+    if (!pool_ || pool_->helpers() < helpers) {
+      pool_.reset();
+      pool_ = std::make_unique<detail::GemmPool>(helpers);
+    }
+    return *pool_;
+  }
 
   /// Bytes currently held by the packing buffers.
   std::size_t bytes() const {
@@ -104,6 +243,7 @@ class GemmWorkspace {
 
  private:
   std::vector<std::unique_ptr<detail::PersistentBlocking<S>>> blocks_;
+  std::unique_ptr<detail::GemmPool> pool_;  // declared last: its helpers stop before blocks_ go
 };
 
 namespace detail {
@@ -143,26 +283,34 @@ void gemm_dispatch(Index m, Index n, Index k, const S* a, Index lda, const S* b,
     gemm_panel<S, TA, TB>(m, n, k, a, lda, b, ldb, c, ldc, alpha, ws.thread(0));
     return;
   }
-#ifdef APES_AD_GEMM_OPENMP
-#pragma omp parallel num_threads(threads)
-  {
-    const int t = omp_get_thread_num();
-    const int nt = omp_get_num_threads();
-    const Index base = (extent / nt) / grain * grain;
-    const Index start = base * t;
-    const Index len = (t + 1 == nt) ? extent - start : base;
-    if (len > 0) {
-      if (split_rows) {
-        const S* as = TA == Trans::No ? a + start * lda : a + start;
-        gemm_panel<S, TA, TB>(len, n, k, as, lda, b, ldb, c + start * ldc, ldc, alpha,
-                              ws.thread(t));
-      } else {
-        const S* bs = TB == Trans::No ? b + start : b + start * ldb;
-        gemm_panel<S, TA, TB>(m, len, k, a, lda, bs, ldb, c + start, ldc, alpha, ws.thread(t));
-      }
+  // Panel t of `threads`: the same bounds the OpenMP version gave thread t.
+  struct Job {
+    Index m, n, k, lda, ldb, ldc, extent, base;
+    const S *a, *b;
+    S* c;
+    S alpha;
+    bool split_rows;
+    int panels;
+    GemmWorkspace<S>* ws;
+  };
+  Job job{m, n, k, lda, ldb, ldc, extent, chunk, a, b, c, alpha, split_rows, threads, &ws};
+  auto panel = [](void* ctx, int t) {
+    const Job& j = *static_cast<const Job*>(ctx);
+    const Index start = j.base * t;
+    const Index len = (t + 1 == j.panels) ? j.extent - start : j.base;
+    if (len <= 0) return;
+    PersistentBlocking<S>& blocking = j.ws->thread(t);  // panel t's, whichever thread runs it
+    if (j.split_rows) {
+      const S* as = TA == Trans::No ? j.a + start * j.lda : j.a + start;
+      gemm_panel<S, TA, TB>(len, j.n, j.k, as, j.lda, j.b, j.ldb, j.c + start * j.ldc, j.ldc,
+                            j.alpha, blocking);
+    } else {
+      const S* bs = TB == Trans::No ? j.b + start : j.b + start * j.ldb;
+      gemm_panel<S, TA, TB>(j.m, len, j.k, j.a, j.lda, bs, j.ldb, j.c + start, j.ldc, j.alpha,
+                            blocking);
     }
-  }
-#endif
+  };
+  ws.pool(threads - 1).run(panel, &job, threads);
 }
 
 template <class S, Trans TA, Trans TB>
