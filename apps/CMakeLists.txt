@@ -2,10 +2,12 @@
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 file(GLOB apes_cli_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/apes/*.cpp)
-# The Stack domain's subcommands (expert_stack.cpp, render.cpp) are the only sources that include
-# Bullet; without apes::stack (APES_WITH_STACK=OFF) they are left out and `--env stack` says so.
-# render.cpp also needs Debian's libstb-dev (stb_image_write, -lstb).
-set(apes_cli_stack_sources ${CMAKE_CURRENT_SOURCE_DIR}/apes/expert_stack.cpp)
+# The Stack domain's translation units (expert_stack.cpp, bc_stack.cpp, transfer_stack.cpp,
+# render.cpp) are the only sources that include Bullet; without apes::stack (APES_WITH_STACK=OFF)
+# they are left out and `--env stack` says so. render.cpp also needs Debian's libstb-dev
+# (stb_image_write, -lstb).
+set(apes_cli_stack_sources ${CMAKE_CURRENT_SOURCE_DIR}/apes/expert_stack.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/apes/bc_stack.cpp ${CMAKE_CURRENT_SOURCE_DIR}/apes/transfer_stack.cpp)
 set(apes_cli_render_sources ${CMAKE_CURRENT_SOURCE_DIR}/apes/render.cpp)
 find_path(APES_STB_INCLUDE_DIR stb/stb_image_write.h)
 find_library(APES_STB_LIBRARY stb)

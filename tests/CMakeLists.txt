@@ -13,6 +13,9 @@ foreach(dir ${apes_test_dirs})
     continue()
   endif()
   get_filename_component(layer ${dir} NAME)
+  if(layer STREQUAL "stack" AND NOT TARGET apes::stack)
+    continue()  # the Bullet Stack domain's tests need apes::stack (APES_WITH_STACK=ON)
+  endif()
   file(GLOB sources CONFIGURE_DEPENDS ${dir}/test_*.cpp)
   if(NOT sources)
     continue()
@@ -30,5 +33,5 @@ add_test(NAME "consumer: find_package(apes) from an install builds and runs"
   COMMAND ${CMAKE_COMMAND}
     -DAPES_SOURCE=${PROJECT_SOURCE_DIR} -DAPES_BUILD=${PROJECT_BINARY_DIR}
     -DWORK=${CMAKE_CURRENT_BINARY_DIR}/consumer-work
-    -DGENERATOR=${CMAKE_GENERATOR}
+    -DGENERATOR=${CMAKE_GENERATOR} -DWITH_STACK=${APES_WITH_STACK}
     -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)

@@ -3,7 +3,8 @@
 //
 // The Bullet Stack domain ("stack") is named here but never constructed here: this header stays
 // free of Bullet (transfer.cpp and run.cpp include it), and only the translation units that
-// serve it (expert_stack.cpp, render.cpp) include apes/stack.hpp and stack_cli.hpp.
+// serve it (expert_stack.cpp, render.cpp, bc_stack.cpp, transfer_stack.cpp) include
+// apes/stack.hpp and stack_cli.hpp.
 #pragma once
 
 #include <array>
@@ -21,6 +22,22 @@ inline constexpr std::string_view kStackName = "stack";
 /// The Stack domain's source tasks by name (Stack::task_name; checked in stack_cli.hpp).
 inline constexpr std::array<std::string_view, 6> kStackSourceTaskNames{
     "source-0-1", "source-0-2", "source-0-3", "source-1-2", "source-1-3", "source-2-3"};
+
+/// The Stack domain's transfer tasks by name (Stack::transfer_task_names; checked likewise).
+inline constexpr std::array<std::string_view, 1> kStackTransferTaskNames{"blocks-4"};
+
+/// What a subcommand says for --env stack in an apes built without the Stack domain.
+[[noreturn]] inline void no_stack_domain() {
+  throw UsageError("this apes was built without the Stack domain (cmake -DAPES_WITH_STACK=ON)");
+}
+
+/// The transfer task of `apes transfer` and `apes run` when --task is not given: the first of
+/// the environment's (corridor: sparse-2, stack: blocks-4); "" for an environment without any.
+inline std::string default_transfer_task(std::string_view env) {
+  if (env == "corridor") return std::string(CorridorMaze<>::transfer_task_names()[0]);
+  if (env == kStackName) return std::string(kStackTransferTaskNames[0]);
+  return "";
+}
 
 /// Pseudo-task of task environments: a uniformly drawn source task each episode (stage 1).
 inline constexpr std::string_view kSourceTask = "source";
@@ -48,8 +65,8 @@ decltype(auto) with_environment(std::string_view name, F&& f) {
     apes::Pendulum env;
     return f(env);
   }
-  if (name == kStackName)
-    throw UsageError("environment 'stack' is served by `apes expert` and `apes render` only");
+  if (name == kStackName)  // its subcommands dispatch it to their own translation units first
+    throw UsageError("environment 'stack' is not served by this subcommand");
   throw UsageError(std::string("unknown environment '") + std::string(name) +
                    "'; valid environments: " + join(kEnvironmentNames));
 }

@@ -18,9 +18,7 @@
 namespace apes::cli {
 
 #ifndef APES_CLI_WITH_STACK
-int evaluate_stack_expert(const ExpertOptions&) {
-  throw UsageError("this apes was built without the Stack domain (cmake -DAPES_WITH_STACK=ON)");
-}
+int evaluate_stack_expert(const ExpertOptions&) { no_stack_domain(); }
 #endif
 
 namespace {

@@ -4,6 +4,7 @@
 //
 //   apes run --env corridor --task sparse-2 --method apes --method rec-sac --preset quick
 //            --seed 0 --out DIR
+//   apes run --env stack --task blocks-4 --method apes --preset quick --out DIR
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <filesystem>
@@ -25,7 +26,7 @@ namespace {
 
 struct RunOptions {
   std::string env = "corridor";
-  std::string task = "sparse-2";
+  std::string task;  // empty: the env's default (default_transfer_task)
   std::vector<std::string> methods;
   std::string preset = "quick";
   std::uint64_t seed = 0;
@@ -34,6 +35,7 @@ struct RunOptions {
 
 int run_both(const RunOptions& o) {
   if (o.out.empty()) throw UsageError("--out DIR is required");
+  const std::string task = o.task.empty() ? default_transfer_task(o.env) : o.task;
   std::vector<std::string> methods = o.methods;
   if (methods.empty()) methods = {"apes"};
   const auto valid = apes::methods::names(apes::methods::All{});
@@ -60,7 +62,7 @@ int run_both(const RunOptions& o) {
   for (const auto& m : methods) {
     TransferOptions t;
     t.env = o.env;
-    t.task = o.task;
+    t.task = task;
     t.method = m;
     t.from = bc.string();
     t.preset = o.preset;
@@ -86,8 +88,9 @@ int run_both(const RunOptions& o) {
                    has ? io::Cell(pm) : io::Cell(""), has ? io::Cell(ps) : io::Cell(""),
                    r["env_steps"].get<std::int64_t>(), r["wall_seconds"].get<double>()});
   }
-  std::cout << "\nAPES end to end on corridor " << o.task << " (" << o.preset << " preset, seed "
-            << o.seed << "; the paper's column is its Table 2/3 over 7 seeds)\n\n";
+  std::cout << "\nAPES end to end on " << o.env << " " << task << " (" << o.preset
+            << " preset, seed " << o.seed
+            << "; the paper's column is its Table 2/3 over 7 seeds)\n\n";
   table.print(std::cout);
   std::printf("\nwrote %s/{bc, %s}\n", out.string().c_str(), join(methods).c_str());
   return 0;
@@ -98,9 +101,10 @@ void setup_run(CLI::App& app, Outcome& outcome) {
                                      "Both stages end to end: one stage-1 run, then each method's "
                                      "stage 2, and a table beside the paper's.");
   auto opt = std::make_shared<RunOptions>();
-  cmd->add_option("--env", opt->env, "Environment (corridor)")->capture_default_str();
-  cmd->add_option("--task", opt->task, "Transfer task: sparse-2 or semi-sparse-4")
-      ->capture_default_str();
+  cmd->add_option("--env", opt->env, "Environment: corridor or stack")->capture_default_str();
+  cmd->add_option("--task", opt->task,
+                  "Transfer task. corridor: sparse-2 (default) or semi-sparse-4; stack: blocks-4 "
+                  "(default)");
   cmd->add_option("--method", opt->methods, "Method (repeatable; default apes)");
   cmd->add_option("--preset", opt->preset, "Preset of both stages: quick, paper or smoke")
       ->capture_default_str();
@@ -109,6 +113,7 @@ void setup_run(CLI::App& app, Outcome& outcome) {
   cmd->footer(
       "Example:\n"
       "  apes run --task sparse-2 --method apes --method rec-sac --preset quick --out runs/main\n"
+      "  apes run --env stack --method apes --method apes-h1 --preset quick --out runs/stack\n"
       "Writes DIR/bc/ (stage 1, reused when finished) and DIR/<method>/ (stage 2) per method.");
   cmd->callback([opt, &outcome] { run("run", outcome, [&] { return run_both(*opt); }); });
 }

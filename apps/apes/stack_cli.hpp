@@ -1,7 +1,9 @@
-// What the Stack domain's subcommands share (expert_stack.cpp, render.cpp): the only headers of
-// the `apes` command that include Bullet. Source tasks are accepted by name (source-0-1, ...).
+// What the Stack domain's translation units share (expert_stack.cpp, render.cpp, bc_stack.cpp,
+// transfer_stack.cpp): the only ones of the `apes` command that include Bullet. Source tasks are
+// accepted by name (source-0-1, ...).
 #pragma once
 
+#include <algorithm>
 #include <string>
 
 #include "apes/stack.hpp"
@@ -12,14 +14,17 @@ namespace apes::cli {
 template <>
 inline constexpr bool kNamedSourceTasks<stack::Stack> = true;
 
-/// Checks that environments.hpp's list (used in --help, which must not include Bullet) names the
-/// Stack domain's source tasks.
+/// Checks that environments.hpp's lists (used in --help and by `apes sweep`, which must not
+/// include Bullet) name the Stack domain's source and transfer tasks.
 inline void check_stack_task_names() {
   const auto tasks = stack::Stack::source_tasks();
   bool same = tasks.size() == kStackSourceTaskNames.size();
   for (std::size_t i = 0; same && i < tasks.size(); ++i)
     same = stack::Stack::task_name(tasks[i]) == kStackSourceTaskNames[i];
-  check(same, "kStackSourceTaskNames (apps/apes/environments.hpp) differs from Stack's tasks");
+  const auto transfer = stack::Stack::transfer_task_names();
+  same = same && std::equal(transfer.begin(), transfer.end(), kStackTransferTaskNames.begin(),
+                            kStackTransferTaskNames.end());
+  check(same, "kStack*TaskNames (apps/apes/environments.hpp) differ from Stack's tasks");
 }
 
 }  // namespace apes::cli

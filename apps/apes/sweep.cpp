@@ -108,6 +108,11 @@ io::SweepCatalog catalog() {
   io::SweepCatalog::Env corridor{"corridor", {}};
   for (std::string_view t : CorridorMaze<>::transfer_task_names()) corridor.tasks.emplace_back(t);
   c.envs.push_back(corridor);
+#ifdef APES_CLI_WITH_STACK
+  io::SweepCatalog::Env stack{std::string(kStackName), {}};
+  for (std::string_view t : kStackTransferTaskNames) stack.tasks.emplace_back(t);
+  c.envs.push_back(stack);
+#endif
   for (std::string_view name : methods::names(methods::All{})) {
     bool needs = false, flat = false;
     methods::with_method(methods::All{}, name, [&](auto tag) {
@@ -120,23 +125,22 @@ io::SweepCatalog catalog() {
   return c;
 }
 
-/// Builds every run's config as the child will (preset, then the spec's overrides) so that a typo
-/// in an override is reported before the first run starts.
+/// Builds every run's config as the child will (the env's or task's preset, then the spec's
+/// overrides) so that a typo in an override is reported before the first run starts.
 void check_overrides(const io::SweepSpec& spec, const std::vector<PlannedRun>& runs,
                      const io::SweepCatalog& catalog, const std::string& where) {
   const auto fail = [&](const std::string& what, const Error& e) {
     throw InputError(what + ": " + e.what(), where);
   };
-  bool stage1_checked = false;
-  std::map<std::string, bool> stage2_checked;
+  std::map<std::string, bool> stage1_checked, stage2_checked;  // per env; per group, task, prior
   for (const auto& r : runs) {
     if (r.stage == PlannedRun::Stage::one) {
-      if (stage1_checked) continue;
-      stage1_checked = true;
+      if (stage1_checked[r.env]) continue;
+      stage1_checked[r.env] = true;
       try {
-        io::Stage1ConfigFile cfg(stage1_preset(spec.preset));
+        io::Stage1ConfigFile cfg(stage1_preset(spec.preset, r.env));
         io::apply_overrides(cfg, r.overrides, "stage1_set");
-        if (auto problem = cfg.validate()) throw Error(*problem, "stage1_set");
+        if (auto problem = cfg.validate(r.env)) throw Error(*problem, "stage1_set");
       } catch (const Error& e) {
         fail("stage1_set", e);
       }
@@ -772,7 +776,6 @@ void print_summary(const Sweep& sweep) {
     }
     double pm = 0, ps = 0;
     const bool has = c.plan->tag.empty() && !c.plan->pretrained_high_level &&
-                     c.plan->env == "corridor" &&
                      paper_result(c.plan->method, c.plan->task, pm, ps);
     const auto n = static_cast<double>(std::max<std::size_t>(1, c.returns.size()));
     table.add_row({key, static_cast<std::int64_t>(c.returns.size()),
@@ -926,6 +929,7 @@ void setup_sweep(CLI::App& app, Outcome& outcome) {
   cmd->footer(
       "Examples:\n"
       "  apes sweep sweeps/table2-corridor.json --out runs/table2 --jobs 2\n"
+      "  apes sweep sweeps/table2-stack.json --out runs/table2 --jobs 2\n"
       "  mpirun -n 8 apes sweep sweeps/table2-corridor.json --out /shared/runs/table2\n"
       "Run folders: DIR/bc/<env>/seed-S (stage 1, shared by every method that reuses it) and\n"
       "DIR/<env>/<task>/<method>[@tag][+pretrained]/seed-S; logs in DIR/logs/; the index with "

@@ -1,9 +1,13 @@
-// `apes transfer`: stage 2, KL-regularised transfer RL of one method on a CorridorMaze transfer
-// task (section 4, appendix A.3, D.3), reusing the modules of a stage-1 run.
+// `apes transfer`: stage 2, KL-regularised transfer RL of one method on a transfer task of
+// CorridorMaze or Stack (section 4, appendix A.3, D.3), reusing the modules of a stage-1 run.
 //
 //   apes transfer --env corridor --task sparse-2|semi-sparse-4 --method NAME [--from BCDIR]
 //                 --preset quick|paper|smoke --seed S --out DIR [--config FILE] [--set k=v ...]
 //                 [--resume]
+//   apes transfer --env stack --task blocks-4 --method NAME [--from BCDIR] ...
+//
+// The body is transfer_impl.hpp's run_transfer_on<E, D>; --env stack goes to run_transfer_stack
+// (transfer_stack.cpp, the only translation unit of `apes transfer` that includes Bullet).
 //
 // Writes DIR/config.json (every hyperparameter used) and DIR/run.json (the method, the task and
 // the stage-1 run), DIR/metrics.csv (one row every log_every env steps, flushed as it trains),
@@ -11,260 +15,64 @@
 // DIR/checkpoint/ and, last, DIR/result.json; shows progress and prints the result beside the
 // paper's.
 #include <CLI/CLI.hpp>
-#include <cmath>
-#include <cstdint>
-#include <cstdio>
-#include <filesystem>
-#include <fstream>
-#include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
-#include <optional>
 #include <string>
-#include <vector>
+#include <string_view>
 
-#include "apes/algo.hpp"
-#include "apes/core.hpp"
-#include "apes/env.hpp"
-#include "apes/io/json_file.hpp"
-#include "apes/io/progress.hpp"
-#include "apes/io/stage1_config.hpp"
-#include "apes/io/stage2_config.hpp"
+#include "apes/env/corridor_maze.hpp"
 #include "apes/methods.hpp"
 #include "command.hpp"
 #include "environments.hpp"
-#include "resume.hpp"
 #include "stages.hpp"
+#include "transfer_impl.hpp"
 
 namespace apes::cli {
 namespace {
 
-using E = CorridorMaze<>;
-
-const io::CheckpointKind kStage2State{"apes.stage2-state", 1, "corridor"};
-
-// The paper's Table 2 (CorridorMaze columns) and Table 3: mean and std over 7 seeds.
-struct PaperRow {
-  const char* method;
-  double sparse2, sparse2_std, semi4, semi4_std;
+// The paper's Table 2 (CorridorMaze and Stack columns) and Table 3 (CorridorMaze only): mean and
+// std over 7 seeds.
+struct PaperResult {
+  std::string_view method, task;
+  double mean, std;
 };
-constexpr PaperRow kPaper[] = {
-    {"apes", 0.92, 0.04, 7.03, 0.06},         {"apes-h20", 0.15, 0.07, 3.79, 0.14},
-    {"apes-h10", 0.25, 0.07, 4.12, 0.41},     {"apes-h1", 0.80, 0.02, 6.33, 0.13},
-    {"apes-s", 0.00, 0.00, 2.96, 0.32},       {"apes-no-prior", 0.00, 0.00, 2.30, 0.11},
-    {"hier-rec-sac", 0.00, 0.00, 0.07, 0.02}, {"rec-sac", 0.00, 0.00, 0.08, 0.01},
-    {"apes-h1-kl-a", 0.75, 0.07, 5.65, 0.13}, {"apes-h1-flat", 0.06, 0.03, 4.42, 0.41}};
-
-io::Stage2ConfigFile make_config(const TransferOptions& o, bool with_prior) {
-  io::Stage2ConfigFile cfg;
-  try {
-    cfg = io::Stage2ConfigFile(stage2_preset(o.preset, o.task, with_prior));
-    if (!o.config.empty()) io::load_config(o.config, cfg);
-    if (!o.overrides.empty()) io::apply_overrides(cfg, o.overrides);
-    if (o.seed_given) cfg.seed = o.seed;
-    if (cfg.task != o.task)
-      throw Error("the config's task '" + cfg.task + "' is not --task '" + o.task + "'",
-                  o.config.empty() ? "config" : o.config);
-    if (auto problem = cfg.validate())
-      throw Error(*problem, o.config.empty() ? "config" : o.config);
-  } catch (const Error& e) {
-    throw UsageError(e.what());
-  }
-  return cfg;
-}
-
-/// The stage-1 run's modules: its checkpoint and the sizes its config.json gives.
-Stage1Modules stage1_modules(const std::filesystem::path& dir) {
-  if (!std::filesystem::is_directory(dir))
-    throw UsageError("--from " + dir.string() + ": no such stage-1 run directory");
-  for (const char* f : {"config.json", "result.json", "checkpoint/pi_l.params"})
-    if (!std::filesystem::exists(dir / f))
-      throw UsageError("--from " + dir.string() + " is not a finished stage-1 run: " + f +
-                       " is missing (run apes bc first)");
-  io::Stage1ConfigFile c;
-  try {
-    io::load_config(dir / "config.json", c);
-    const nlohmann::json r = io::read_json(dir / "result.json");
-    if (!r.contains("env") || r["env"] != "corridor")
-      throw Error("the stage-1 run was made on environment " +
-                      (r.contains("env") ? r["env"].dump() : std::string("(unknown)")) +
-                      ", not corridor",
-                  (dir / "result.json").string());
-  } catch (const Error& e) {
-    throw UsageError(e.what());
-  }
-  return Stage1Modules::of(c, dir / "checkpoint");
-}
-
-/// metrics.csv: a header, then one flushed row per progress report. A resumed run keeps the
-/// first `keep` bytes (what the file held at the training-state checkpoint) and appends.
-class Metrics {
- public:
-  explicit Metrics(const std::filesystem::path& path, std::optional<std::uintmax_t> keep = {}) {
-    if (keep) {
-      std::error_code ec;
-      std::filesystem::resize_file(path, *keep, ec);
-      if (ec)
-        throw Error("cannot cut the file back to the checkpoint: " + ec.message(), path.string());
-      out_.open(path, std::ios::app);
-    } else {
-      out_.open(path, std::ios::trunc);
-    }
-    if (!out_) throw Error("cannot write the file", path.string());
-    if (keep) {
-      bytes_ = *keep;
-    } else {
-      write(
-          "env_steps,updates,episodes,seconds,train_return,eval_return,critic_loss,q_mean,"
-          "kl_prior,kl_uniform,alpha,ratio_mean,target_mean\n");
-    }
-  }
-  /// The bytes the file holds (every row is flushed).
-  std::uintmax_t bytes() const { return bytes_; }
-  void row(const Stage2Progress& p) {
-    const Stage2Losses& l = *p.losses;
-    char buf[512];
-    std::snprintf(
-        buf, sizeof buf, "%lld,%lld,%lld,%.3f,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g\n",
-        static_cast<long long>(p.env_steps), static_cast<long long>(p.updates),
-        static_cast<long long>(p.episodes), p.seconds, p.train_return, p.eval_return, l.critic,
-        l.q_mean, l.kl_prior, l.kl_uniform, l.alpha, l.ratio_mean, l.target_mean);
-    write(buf);
-  }
-
- private:
-  void write(const std::string& text) {
-    out_ << text;
-    out_.flush();
-    bytes_ += text.size();
-  }
-  std::ofstream out_;
-  std::uintmax_t bytes_ = 0;
-};
-
-template <class M>
-nlohmann::json transfer(const TransferOptions& o) {
-  io::Stage2ConfigFile cfg = make_config(o, methods::needs_stage1_v<M>);
-  if (o.pretrained_high_level) cfg.pretrained_high_level = true;
-  if (cfg.pretrained_high_level && M::flat_policy)
-    throw UsageError("--pretrained-high-level: method " + o.method +
-                     " has a flat policy, no high level to take from stage 1");
-  const bool needs_stage1 = methods::needs_stage1_v<M> || cfg.pretrained_high_level;
-  Stage1Modules modules;
-  if (needs_stage1) {
-    if (o.from.empty())
-      throw UsageError("method " + o.method +
-                       (cfg.pretrained_high_level ? " with --pretrained-high-level" : "") +
-                       " reuses stage-1 modules: give the stage-1 run with --from BCDIR");
-    modules = stage1_modules(o.from);
-  }
-  const std::filesystem::path out(o.out);
-  const nlohmann::json run_info = {{"method", o.method},
-                                   {"env", o.env},
-                                   {"task", o.task},
-                                   {"from", needs_stage1 ? o.from : std::string()}};
-  // The trainer is built from the command's options either way (the same construction); a
-  // resumed run then replaces its whole state with the saved one.
-  methods::Transfer<E, M> trainer(cfg, E::transfer_task(o.task), needs_stage1 ? &modules : nullptr);
-  std::optional<std::uintmax_t> metrics_kept;
-  if (o.resume) {
-    check_same(out, "config.json", io::to_json(cfg));
-    check_same(out, "run.json", run_info);
-    if (finished(out, "transfer")) return io::read_json(out / "result.json");
-    const io::Checkpoint state = open_state(out, kStage2State);
-    try {
-      trainer.load_state(state);
-      metrics_kept = state.info().at("metrics_bytes").get<std::uintmax_t>();
-    } catch (const std::exception& e) {
-      throw UsageError(std::string("--resume: cannot load the training state: ") + e.what());
-    }
-    std::fprintf(stderr, "stage 2: resuming at env step %lld of %lld from %s\n",
-                 static_cast<long long>(trainer.env_steps()), static_cast<long long>(cfg.env_steps),
-                 (out / kStateFolder).string().c_str());
-  } else {
-    start_fresh(out);
-    io::save_config(out / "config.json", cfg);
-    io::write_json(out / "run.json", run_info);
-  }
-
-  Metrics metrics(out / "metrics.csv", metrics_kept);
-  io::ProgressOptions po;
-  po.label = "stage 2 " + o.method;
-  po.unit = "env steps";
-  io::Progress progress(cfg.env_steps, po);
-  try {
-    trainer.train(
-        [&](const Stage2Progress& p) {
-          metrics.row(p);
-          progress.set("return", p.train_return);
-          if (std::isfinite(p.eval_return)) progress.set("eval", p.eval_return);
-          progress.set("Q", p.losses->q_mean);
-          if (methods::has_prior_v<M>) progress.set("kl0", p.losses->kl_prior);
-          progress.update(p.env_steps);
-        },
-        [&] {
-          write_state(out, kStage2State, trainer,
-                      {{"env_steps", trainer.env_steps()},
-                       {"updates", trainer.updates()},
-                       {"metrics_bytes", metrics.bytes()}});
-          if (o.inject_nan > 0 && trainer.env_steps() >= o.inject_nan)
-            trainer.critic().online(0).parameters().back()->value(0, 0) = NAN;  // Q_1's bias
-        });
-  } catch (const Error& e) {
-    throw fault_with_state(e, out);
-  }
-  progress.finish();
-  const Stage2Result r = trainer.result();
-  trainer.save_checkpoint(out / "checkpoint");
-
-  nlohmann::json result;
-  result["method"] = o.method;
-  result["env"] = o.env;
-  result["task"] = o.task;
-  result["seed"] = cfg.seed;
-  result["preset"] = cfg.preset;
-  result["from"] = needs_stage1 ? o.from : std::string();
-  result["pretrained_high_level"] = cfg.pretrained_high_level;
-  result["env_steps"] = r.env_steps;
-  result["updates"] = r.updates;
-  result["episodes"] = r.episodes;
-  result["wall_seconds"] = r.train_seconds;
-  result["return_mean"] = r.return_mean;
-  result["return_std"] = r.return_std;
-  result["success_rate"] = r.success_rate;
-  result["eval_episodes"] = r.eval_episodes;
-  result["eval_deterministic"] = cfg.eval_deterministic;
-  nlohmann::json curve = nlohmann::json::array();
-  for (const auto& [steps, ret] : r.curve) curve.push_back({steps, ret});
-  result["curve"] = curve;
-  double pm = 0, ps = 0;
-  if (paper_result(o.method, o.task, pm, ps)) result["paper"] = {{"mean", pm}, {"std", ps}};
-  io::write_json(out / "result.json", result);
-
-  if (!o.quiet_table) {
-    std::printf(
-        "\nstage 2: %s on corridor %s (%s, seed %llu): %lld env steps, %lld updates, "
-        "%.1f s\n",
-        o.method.c_str(), o.task.c_str(), cfg.preset.c_str(),
-        static_cast<unsigned long long>(cfg.seed), static_cast<long long>(r.env_steps),
-        static_cast<long long>(r.updates), r.train_seconds);
-    std::printf("return over %lld episodes: %.3f +- %.3f (success %.2f)",
-                static_cast<long long>(r.eval_episodes), r.return_mean, r.return_std,
-                r.success_rate);
-    if (result.contains("paper")) std::printf("; paper %.2f +- %.2f", pm, ps);
-    std::printf("\nwrote %s/{config.json, run.json, metrics.csv, result.json, checkpoint/}\n",
-                out.string().c_str());
-  }
-  return result;
-}
+constexpr PaperResult kPaper[] = {{"apes", "sparse-2", 0.92, 0.04},
+                                  {"apes", "semi-sparse-4", 7.03, 0.06},
+                                  {"apes", "blocks-4", 3.36, 0.12},
+                                  {"apes-h20", "sparse-2", 0.15, 0.07},
+                                  {"apes-h20", "semi-sparse-4", 3.79, 0.14},
+                                  {"apes-h20", "blocks-4", 1.10, 0.31},
+                                  {"apes-h10", "sparse-2", 0.25, 0.07},
+                                  {"apes-h10", "semi-sparse-4", 4.12, 0.41},
+                                  {"apes-h10", "blocks-4", 1.25, 0.19},
+                                  {"apes-h1", "sparse-2", 0.80, 0.02},
+                                  {"apes-h1", "semi-sparse-4", 6.33, 0.13},
+                                  {"apes-h1", "blocks-4", 3.13, 0.09},
+                                  {"apes-s", "sparse-2", 0.00, 0.00},
+                                  {"apes-s", "semi-sparse-4", 2.96, 0.32},
+                                  {"apes-s", "blocks-4", 2.05, 0.11},
+                                  {"apes-no-prior", "sparse-2", 0.00, 0.00},
+                                  {"apes-no-prior", "semi-sparse-4", 2.30, 0.11},
+                                  {"apes-no-prior", "blocks-4", 0.00, 0.00},
+                                  {"hier-rec-sac", "sparse-2", 0.00, 0.00},
+                                  {"hier-rec-sac", "semi-sparse-4", 0.07, 0.02},
+                                  {"hier-rec-sac", "blocks-4", 0.01, 0.00},
+                                  {"rec-sac", "sparse-2", 0.00, 0.00},
+                                  {"rec-sac", "semi-sparse-4", 0.08, 0.01},
+                                  {"rec-sac", "blocks-4", 0.01, 0.00},
+                                  {"apes-h1-kl-a", "sparse-2", 0.75, 0.07},
+                                  {"apes-h1-kl-a", "semi-sparse-4", 5.65, 0.13},
+                                  {"apes-h1-flat", "sparse-2", 0.06, 0.03},
+                                  {"apes-h1-flat", "semi-sparse-4", 4.42, 0.41}};
 
 void setup_transfer(CLI::App& app, Outcome& outcome) {
   CLI::App* cmd = app.add_subcommand(
       "transfer", "Stage 2: transfer RL of one method, reusing a stage-1 run's modules.");
   auto opt = std::make_shared<TransferOptions>();
-  cmd->add_option("--env", opt->env, "Environment (corridor)")->capture_default_str();
-  cmd->add_option("--task", opt->task, "Transfer task: sparse-2 or semi-sparse-4")
-      ->capture_default_str();
+  cmd->add_option("--env", opt->env, "Environment: corridor or stack")->capture_default_str();
+  cmd->add_option("--task", opt->task,
+                  "Transfer task. corridor: sparse-2 (default) or semi-sparse-4; stack: blocks-4 "
+                  "(default)");
   cmd->add_option("--method", opt->method, "Method: " + join(methods::names(methods::All{})))
       ->capture_default_str();
   cmd->add_option("--from", opt->from, "The stage-1 run directory (apes bc --out)");
@@ -289,6 +97,8 @@ void setup_transfer(CLI::App& app, Outcome& outcome) {
       "  apes transfer --env corridor --task sparse-2 --method apes --from runs/bc "
       "--preset quick --seed 0 --out runs/apes-s2\n"
       "  apes transfer --task semi-sparse-4 --method rec-sac --preset quick --out runs/rs\n"
+      "  apes transfer --env stack --task blocks-4 --method apes --from runs/bc-stack "
+      "--preset quick --out runs/apes-b4\n"
       "  (an interrupted run: the same command with --resume)\n"
       "Writes DIR/config.json, DIR/run.json, DIR/metrics.csv, DIR/state/, DIR/checkpoint/ and,\n"
       "last, DIR/result.json.");
@@ -304,43 +114,30 @@ const Registration register_transfer{"transfer", 30, &setup_transfer};
 
 }  // namespace
 
+#ifndef APES_CLI_WITH_STACK
+nlohmann::json run_transfer_stack(const TransferOptions&) { no_stack_domain(); }
+#endif
+
 bool paper_result(const std::string& method, const std::string& task, double& mean, double& std) {
   for (const auto& r : kPaper) {
-    if (method != r.method) continue;
-    if (task == "sparse-2") {
-      mean = r.sparse2;
-      std = r.sparse2_std;
-      return true;
-    }
-    if (task == "semi-sparse-4") {
-      mean = r.semi4;
-      std = r.semi4_std;
-      return true;
-    }
+    if (method != r.method || task != r.task) continue;
+    mean = r.mean;
+    std = r.std;
+    return true;
   }
   return false;
 }
 
 nlohmann::json run_transfer(const TransferOptions& o) {
-  if (o.env != "corridor")
+  TransferOptions t = o;
+  if (t.task.empty()) t.task = default_transfer_task(t.env);
+  if (t.env == kStackName) return run_transfer_stack(t);
+  if (t.env != "corridor")
     throw UsageError(
-        "stage 2 runs on --env corridor (its transfer tasks sparse-2 and "
-        "semi-sparse-4); got '" +
-        o.env + "'");
-  if (o.out.empty()) throw UsageError("--out DIR is required");
-  if (o.task != "sparse-2" && o.task != "semi-sparse-4")
-    throw UsageError("unknown task '" + o.task +
-                     "' for environment 'corridor'; valid tasks: sparse-2, semi-sparse-4");
-  nlohmann::json result;
-  try {
-    methods::with_method(methods::All{}, o.method,
-                         [&](auto tag) { result = transfer<typename decltype(tag)::type>(o); });
-  } catch (const Error& e) {
-    if (std::string(e.what()).find("unknown method") != std::string::npos)
-      throw UsageError(e.what());
-    throw;
-  }
-  return result;
+        "stage 2 runs on --env corridor (transfer tasks sparse-2 and semi-sparse-4) or --env "
+        "stack (blocks-4); got '" +
+        t.env + "'");
+  return run_transfer_on<CorridorMaze<>, methods::kCorridorDepth>(t);
 }
 
 }  // namespace apes::cli

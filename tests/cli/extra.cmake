@@ -4,6 +4,10 @@ if(TARGET apes_cli)
   target_compile_definitions(apes_test_cli PRIVATE APES_CLI="$<TARGET_FILE:apes_cli>")
   add_dependencies(apes_test_cli apes_cli)
   # test_stack_cli.cpp needs the Stack subcommands (apes::stack and libstb-dev, apps/CMakeLists.txt).
+  # test_stack_stages.cpp needs `apes bc` and `apes transfer` with --env stack (apes::stack).
+  if(TARGET apes_stack)
+    target_compile_definitions(apes_test_cli PRIVATE APES_CLI_WITH_STACK=1)
+  endif()
   get_property(apes_cli_render GLOBAL PROPERTY APES_CLI_RENDER)
   if(apes_cli_render)
     target_compile_definitions(apes_test_cli PRIVATE APES_CLI_STACK=1)

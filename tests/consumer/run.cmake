@@ -12,4 +12,6 @@ run(${CMAKE_COMMAND} -S ${APES_SOURCE}/tests/consumer -B ${WORK}/build -G ${GENE
     -DCMAKE_PREFIX_PATH=${WORK}/prefix -DCMAKE_FIND_USE_PACKAGE_REGISTRY=OFF)
 run(${CMAKE_COMMAND} --build ${WORK}/build)
 run(${WORK}/build/consumer)
-run(${WORK}/build/consumer_stack)
+if(WITH_STACK)
+  run(${WORK}/build/consumer_stack)
+endif()

@@ -66,6 +66,22 @@ inline std::vector<std::string> metrics_without_seconds(const std::filesystem::p
   return rows;
 }
 
+/// Whether `s` contains `what`.
+inline bool has(const std::string& s, const std::string& what) {
+  return s.find(what) != std::string::npos;
+}
+
+/// A path in single quotes, for a shell command line.
+inline std::string quoted(const std::filesystem::path& p) { return "'" + p.string() + "'"; }
+
+/// A file's bytes ("" when it cannot be read).
+inline std::string file_bytes(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
 /// A fresh, empty scratch directory under the temporary directory.
 inline std::filesystem::path scratch(const std::string& name) {
   auto p = std::filesystem::temp_directory_path() / ("apes-test-" + name);

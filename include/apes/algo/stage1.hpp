@@ -131,6 +131,10 @@ class Stage1 {
         policy_opt_(adam(config.lr)),
         replay_(static_cast<std::size_t>(config.replay_capacity)),
         batch_(max_horizon(), config.target_action_clip) {
+    if constexpr (requires { HighIgf::depth; })
+      check(config.high_depth == static_cast<std::int64_t>(HighIgf::depth),
+            "Stage1Config: high_depth " + std::to_string(config.high_depth) +
+                " is not the policy's compile-time pi^H depth " + std::to_string(HighIgf::depth));
     Rng init(config.seed, 2);
     policy_ = Policy(module(config.high_hidden), module(config.low_hidden, true), init, "pi");
     std::apply([&](auto&... slot) { (init_slot(slot, init), ...); }, priors_);

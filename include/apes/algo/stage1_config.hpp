@@ -1,9 +1,12 @@
 // apes::Stage1Config: every hyperparameter of stage 1 (variational behavioural cloning with DAgger,
-// all priors at once; appendix A and D, table "Behavioural Cloning Setup"), with three presets:
-//   paper  the appendix tables exactly (hidden (512, 512), lr 3e-4, K 10, pi^H depth 24,
-//          batch 128 episodes, 4,000 episodes of 24 steps, DAgger 0.1, beta^z_u 1e-3,
-//          beta^a_u 1e-2, beta_0 1, alpha_m 0.1); what the paper leaves open is marked below;
-//   quick  fits this machine (<= 5 minutes on one core for the whole of stage 1);
+// all priors at once; appendix A and D, table "Behavioural Cloning Setup"), with three presets per
+// environment (stage1_preset(name, env)):
+//   paper  the appendix tables exactly (hidden (512, 512), lr 3e-4, K 10, batch 128 episodes,
+//          DAgger 0.1, beta^z_u 1e-3, beta^a_u 1e-2, beta_0 1, alpha_m 0.1; CorridorMaze: pi^H
+//          depth 24, 4,000 episodes of 24 steps; Stack: pi^H depth 5, 17,500 episodes of 35
+//          steps, section 5.1); what the paper leaves open is marked below;
+//   quick  fits this machine (CorridorMaze: <= 5 minutes on one core for the whole of stage 1;
+//          Stack: docs/stack.md);
 //   smoke  seconds, for tests.
 // The JSON binding (strict keys) is io/stage1_config.hpp; the keys are the member names.
 #pragma once
@@ -34,7 +37,7 @@ struct Stage1Config {
 
   // --- modules (appendix D, table "Feedforward Module") ---------------------------------------
   std::int64_t latents = 10;     // K, compile-time (Categorical<10>): must be 10
-  std::int64_t high_depth = 24;  // pi^H history depth, compile-time (igf::Full<24>)
+  std::int64_t high_depth = 24;  // pi^H history depth, compile-time (igf::Full<24>; Stack 5)
   std::vector<std::int64_t> high_hidden = {512, 512};   // pi^H
   std::vector<std::int64_t> low_hidden = {512, 512};    // pi^L
   std::vector<std::int64_t> prior_hidden = {512, 512};  // every prior module
@@ -72,7 +75,9 @@ struct Stage1Config {
   /// Cross-field checks; a problem as text, or nothing.
   std::optional<std::string> validate() const {
     if (latents != 10) return "latents is compile-time (Categorical<10>) and must be 10";
-    if (high_depth != 24) return "high_depth is compile-time (igf::Full<24>) and must be 24";
+    if (high_depth != 24 && high_depth != 5)
+      return "high_depth is compile-time (igf::Full<D>) and must be 24 (CorridorMaze) or 5 "
+             "(Stack)";
     if (warmup_episodes < 1 || warmup_episodes > episodes)
       return "warmup_episodes must lie in [1, episodes]";
     if (!(low_log_std_min < low_log_std_max))
@@ -81,11 +86,34 @@ struct Stage1Config {
       return "prior_log_std_min must be below prior_log_std_max";
     return std::nullopt;
   }
+  /// validate(), and pi^H's depth must be the compile-time depth on `env` (24 on "corridor", 5 on
+  /// "stack").
+  std::optional<std::string> validate(std::string_view env) const {
+    if (auto problem = validate()) return problem;
+    const std::int64_t depth = env == "stack" ? 5 : 24;
+    if (high_depth != depth)
+      return "high_depth is compile-time on " + std::string(env) + " (igf::Full<" +
+             std::to_string(depth) + ">) and must be " + std::to_string(depth);
+    return std::nullopt;
+  }
 };
 
-/// The named presets: "paper", "quick", "smoke". Throws apes::Error for another name.
-inline Stage1Config stage1_preset(std::string_view name) {
+/// The named presets ("paper", "quick", "smoke") of an environment ("corridor", the default, or
+/// "stack"). Throws apes::Error for another name.
+inline Stage1Config stage1_preset(std::string_view name, std::string_view env = "corridor") {
+  if (env != "corridor" && env != "stack")
+    throw Error("no stage 1 presets for environment '" + std::string(env) +
+                    "'; environments with presets: corridor, stack",
+                "stage1 preset");
+  const bool stack = env == "stack";
   Stage1Config c;  // the paper's values
+  if (stack) {
+    // Appendix D, table "Behavioural Cloning Setup" (Stack column), section 5.1: pi^H's depth 5,
+    // 17,500 episodes of the two-block source tasks (35 steps each).
+    c.high_depth = 5;
+    c.episodes = 17500;
+    c.replay_capacity = 17500;
+  }
   if (name == "paper") return c;
   if (name == "quick") {
     // Measured in docs/stage1.md: about 3,900 updates of 32 episodes at hidden 128 fit in
@@ -103,6 +131,11 @@ inline Stage1Config stage1_preset(std::string_view name) {
     c.mask_delay = 600;
     c.kl_eval_episodes = 256;
     c.checkpoint_every = 500;  // about every 40 s
+    if (stack) {
+      // docs/stack.md: a quarter more episodes (of 35 steps; Bullet costs about 1 ms a step).
+      c.episodes = 2500;
+      c.replay_capacity = 2500;
+    }
     return c;
   }
   if (name == "smoke") {
@@ -121,6 +154,15 @@ inline Stage1Config stage1_preset(std::string_view name) {
     c.kl_eval_episodes = 32;
     c.log_every = 20;
     c.checkpoint_every = 20;  // often, so that the kill-and-resume test meets several
+    if (stack) {  // a Stack episode costs about 20 corridor episodes: fewer, for seconds
+      c.episodes = 40;
+      c.warmup_episodes = 8;
+      c.batch_episodes = 4;
+      c.replay_capacity = 40;
+      c.kl_eval_episodes = 8;
+      c.log_every = 8;
+      c.checkpoint_every = 8;
+    }
     return c;
   }
   throw Error(

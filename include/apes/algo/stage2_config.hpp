@@ -1,11 +1,12 @@
 // apes::Stage2Config: every hyperparameter of stage 2 (KL-regularised off-policy transfer RL with
 // Retrace and double Q; appendix A.3 and D.3, table "Reinforcement Learning Setup"), with three
-// presets per transfer task:
-//   paper  the appendix table exactly: Q lr 3e-6 (sparse-2) / 3e-5 (semi-sparse-4), pi lr 3e-4,
-//          beta_0 1e-2 / 1e-1, beta_u 1e-2 / 0, Q update rate 6e-4, Retrace lambda 0.99, batch
-//          128 whole episodes, (512, 512) everywhere, 1.5e5 env steps for methods with a prior and
-//          1e6 for the others (Table 2's caption), one update per env step (softlearning's
-//          default, which the paper keeps);
+// presets per transfer task (CorridorMaze's sparse-2 and semi-sparse-4, Stack's blocks-4; task
+// names are unique across environments, so the task names the environment too):
+//   paper  the appendix table exactly: Q lr 3e-6 (sparse-2) / 3e-5 (semi-sparse-4, blocks-4),
+//          pi lr 3e-4, beta_0 1e-2 / 1e-1 / 5e-2, beta_u 1e-2 / 0 / 5e-4, Q update rate 6e-4,
+//          Retrace lambda 0.99, batch 128 whole episodes, (512, 512) everywhere, 1.5e5 env steps
+//          for methods with a prior and 1e6 for the others (Table 2's caption), one update per
+//          env step (softlearning's default, which the paper keeps);
 //   quick  fits this 2-core machine (docs/stage2.md gives the budget and its wall time);
 //   smoke  seconds, for tests.
 // The JSON binding (strict keys) is io/stage2_config.hpp; the keys are the member names.
@@ -74,8 +75,9 @@ struct Stage2Config {
 
   /// Cross-field checks; a problem as text, or nothing.
   std::optional<std::string> validate() const {
-    if (task != "sparse-2" && task != "semi-sparse-4")
-      return "task must be sparse-2 or semi-sparse-4, got '" + task + "'";
+    if (task != "sparse-2" && task != "semi-sparse-4" && task != "blocks-4")
+      return "task must be sparse-2, semi-sparse-4 (corridor) or blocks-4 (stack), got '" + task +
+             "'";
     if (warmup_steps < 0 || warmup_steps >= env_steps)
       return "warmup_steps must lie in [0, env_steps)";
     if (!(low_log_std_min < low_log_std_max))
@@ -85,9 +87,9 @@ struct Stage2Config {
 };
 
 /// The named presets ("paper", "quick", "smoke") for a transfer task ("sparse-2",
-/// "semi-sparse-4"). `with_prior`: the method reuses stage-1 modules (the paper's Table 2 gives
-/// those 1.5e5 env steps and the others 1e6; quick and smoke give every method the same budget).
-/// Throws apes::Error for another name.
+/// "semi-sparse-4", "blocks-4"). `with_prior`: the method reuses stage-1 modules (the paper's
+/// Table 2 gives those 1.5e5 env steps and the others 1e6; quick and smoke give every method the
+/// same budget). Throws apes::Error for another name.
 inline Stage2Config stage2_preset(std::string_view name, std::string_view task,
                                   bool with_prior = true) {
   Stage2Config c;
@@ -96,10 +98,14 @@ inline Stage2Config stage2_preset(std::string_view name, std::string_view task,
     c.q_lr = 3e-5;
     c.beta_0 = 1e-1;
     c.beta_u = 0;
+  } else if (task == "blocks-4") {
+    c.q_lr = 3e-5;
+    c.beta_0 = 5e-2;
+    c.beta_u = 5e-4;
   } else if (task != "sparse-2") {
-    throw Error(
-        "unknown transfer task '" + std::string(task) + "'; valid tasks: sparse-2, semi-sparse-4",
-        "stage2 preset");
+    throw Error("unknown transfer task '" + std::string(task) +
+                    "'; valid tasks: sparse-2, semi-sparse-4 (corridor), blocks-4 (stack)",
+                "stage2 preset");
   }
   if (name == "paper") {
     c.env_steps = with_prior ? 150000 : 1000000;
@@ -125,6 +131,18 @@ inline Stage2Config stage2_preset(std::string_view name, std::string_view task,
     c.curve_episodes = 20;
     c.log_every = 500;
     c.checkpoint_every = 2500;
+    if (task == "blocks-4") {
+      // docs/stack.md: four update rounds per 65-step episode (one every 16 env steps); one run
+      // is a few tens of minutes on one core.
+      c.env_steps = 40000;
+      c.warmup_steps = 1300;
+      c.update_every = 16;
+      c.replay_capacity = 1000;
+      c.eval_every = 5000;
+      c.curve_episodes = 10;
+      c.log_every = 1000;
+      c.checkpoint_every = 5000;
+    }
     return c;
   }
   if (name == "smoke") {

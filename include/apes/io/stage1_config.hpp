@@ -2,7 +2,7 @@
 // every member is a key (the member's name); an unknown key, a wrong type or a value out of range
 // is an apes::Error naming the key and the file.
 //
-//   apes::io::Stage1ConfigFile cfg{apes::stage1_preset("quick")};
+//   apes::io::Stage1ConfigFile cfg{apes::stage1_preset("quick")};   // or ("quick", "stack")
 //   apes::io::load_config("my.json", cfg);        // overlay: only the file's keys change
 //   apes::io::save_config(out / "config.json", cfg);
 //
@@ -43,7 +43,8 @@ struct Stage1ConfigFile : Stage1Config {
               in_range(0.0, 1.0)),
         field("latents", &C::latents, "K, the categorical latent size (compile-time: 10)",
               one_of{10}),
-        field("high_depth", &C::high_depth, "pi^H history depth (compile-time: 24)", one_of{24}),
+        field("high_depth", &C::high_depth,
+              "pi^H history depth (compile-time: 24 on corridor, 5 on stack)", one_of{24, 5}),
         field("high_hidden", &C::high_hidden, "pi^H hidden layer widths", non_empty{}, kWidths),
         field("low_hidden", &C::low_hidden, "pi^L hidden layer widths", non_empty{}, kWidths),
         field("prior_hidden", &C::prior_hidden, "hidden widths of every prior module", non_empty{},

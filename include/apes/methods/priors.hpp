@@ -1,7 +1,8 @@
 // The paper's ten methods as named compile-time configurations (appendix D, table "Full
 // experimental setup"). A method type carries its run-time name, its prior spec (NoPrior for the
 // three without one) and its stage-2 shape; the registry (methods/registry.hpp) maps names to
-// types. pi^H always sees x_k (the history of depth 24 and the task), pi^L sees s_t.
+// types. pi^H always sees x_k (the history of the environment's depth, 24 on CorridorMaze and 5 on
+// Stack, and the task), pi^L sees s_t.
 //
 //   name            pi^H_0 input           pi^L_0        KL level   pi^L = pi^L_0   reused in stage
 //   2 apes            Attention(x_{t-20:t})  (pi^L)        z          yes             pi^H_0, pi^L
@@ -22,6 +23,7 @@
 // (docs/stage2.md).
 #pragma once
 
+#include <cstddef>
 #include <string_view>
 #include <type_traits>
 
@@ -35,10 +37,22 @@ namespace apes::methods {
 /// The latent of every hierarchical module (appendix D: "a categorical latent space of size 10").
 using Latent = Categorical<10>;
 
-/// pi = pi^H(z | x_{t-24:t}, k) pi^L(a | s_t, z) (CorridorMaze's pi^H depth 24).
-using Policy = policy<HighLevel<Latent, igf::Full<24>>, LowLevel<Tanh, igf::State>>;
-/// RecSAC's flat policy: one tanh Gaussian on x_k.
-using FlatPolicy = Flat<Tanh, igf::Full<24>>;
+/// pi = pi^H(z | x_{t-D:t}, k) pi^L(a | s_t, z) with pi^H's history depth D, which is the
+/// environment's (appendix D, table "Behavioural Cloning Setup": 24 on CorridorMaze, 5 on Stack;
+/// the critic of stage 2 sees the same input).
+template <std::size_t D>
+using PolicyOfDepth = policy<HighLevel<Latent, igf::Full<D>>, LowLevel<Tanh, igf::State>>;
+/// RecSAC's flat policy of depth D: one tanh Gaussian on x_k.
+template <std::size_t D>
+using FlatPolicyOfDepth = Flat<Tanh, igf::Full<D>>;
+
+/// pi^H's history depth on CorridorMaze and on Stack (the table above).
+inline constexpr std::size_t kCorridorDepth = 24;
+inline constexpr std::size_t kStackDepth = 5;
+
+/// CorridorMaze's policy (pi^H depth 24) and RecSAC's flat policy there.
+using Policy = PolicyOfDepth<kCorridorDepth>;
+using FlatPolicy = FlatPolicyOfDepth<kCorridorDepth>;
 
 /// The prior of a method that has none (it regularises against the uniform prior).
 struct NoPrior {

@@ -3,6 +3,7 @@
 // method named `name`, or throws apes::Error listing the valid names.
 #pragma once
 
+#include <cstddef>
 #include <string>
 #include <string_view>
 #include <type_traits>
@@ -39,9 +40,10 @@ struct trainer_for<Trainer, E, Pol, List<M...>> {
   using type = Trainer<E, Pol, M...>;
 };
 
-/// The stage-2 trainer of method M on environment E (pi = methods::Policy, RecSAC's flat pi =
-/// methods::FlatPolicy).
-template <class E, class M>
-using Transfer = Stage2<E, Policy, FlatPolicy, M>;
+/// The stage-2 trainer of method M on environment E with pi^H's (and the critic's) history depth
+/// D: pi = PolicyOfDepth<D>, RecSAC's flat pi = FlatPolicyOfDepth<D>. The default is
+/// CorridorMaze's (methods::Policy, methods::FlatPolicy).
+template <class E, class M, std::size_t D = kCorridorDepth>
+using Transfer = Stage2<E, PolicyOfDepth<D>, FlatPolicyOfDepth<D>, M>;
 
 }  // namespace apes::methods

@@ -1,0 +1,212 @@
+// The body of `apes bc` (stage 1) as a template over the environment E and pi^H's history depth D.
+// bc.cpp instantiates it for CorridorMaze (depth 24) and bc_stack.cpp, compiled only with the
+// Stack domain, for the Bullet Stack domain (depth 5), so that bc.cpp includes no Bullet header.
+//
+// run_bc_on<E, D>(o) writes o.out/config.json, state/ (the training state, for --resume),
+// checkpoint/ (pi_h, pi_l and every prior), attention.json and, last, result.json, and prints the
+// result beside the paper's Table 4 column of o.env.
+#pragma once
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <string_view>
+
+#include "apes/algo.hpp"
+#include "apes/core.hpp"
+#include "apes/env.hpp"
+#include "apes/io/json_file.hpp"
+#include "apes/io/progress.hpp"
+#include "apes/io/stage1_config.hpp"
+#include "apes/methods.hpp"
+#include "command.hpp"
+#include "resume.hpp"
+#include "stages.hpp"
+
+namespace apes::cli {
+namespace bc_detail {
+
+// The paper's Table 4 (H(m) vs D_KL(pi^H || pi^H_0), "Corr/Stack") for the printed comparison.
+struct PaperRow {
+  std::string_view env;
+  std::string_view name;
+  double kl;
+  double entropy;
+};
+inline constexpr PaperRow kTable4[] = {
+    {"corridor", "apes", 0.16, 0.26},     {"corridor", "apes-h20", 0.11, 2.08},
+    {"corridor", "apes-h10", 0.12, 1.78}, {"corridor", "apes-h1", 0.22, 0.78},
+    {"corridor", "apes-s", 0.81, 0.70},   {"stack", "apes", 0.49, 1.20},
+    {"stack", "apes-h20", 0.47, 2.26},    {"stack", "apes-h10", 0.49, 1.96},
+    {"stack", "apes-h1", 0.65, 0.95},     {"stack", "apes-s", 0.75, 0.70}};
+
+inline const PaperRow* paper_row(std::string_view env, std::string_view name) {
+  for (const auto& r : kTable4)
+    if (env == r.env && name == r.name) return &r;
+  return nullptr;
+}
+
+inline const char* part_name(InputPart p) {
+  switch (p) {
+    case InputPart::observation:
+      return "observation";
+    case InputPart::action:
+      return "action";
+    case InputPart::valid:
+      return "valid";
+    case InputPart::task:
+      return "task";
+  }
+  return "?";
+}
+
+/// The run's config: o.env's preset, then --config, --set and --seed (pi^H's depth must be
+/// o.env's).
+inline io::Stage1ConfigFile make_config(const BcOptions& o) {
+  io::Stage1ConfigFile cfg;
+  try {
+    cfg = io::Stage1ConfigFile(stage1_preset(o.preset, o.env));
+    if (!o.config.empty()) io::load_config(o.config, cfg);
+    if (!o.overrides.empty()) io::apply_overrides(cfg, o.overrides);
+    if (o.seed_given) cfg.seed = o.seed;
+    if (auto problem = cfg.validate(o.env))
+      throw Error(*problem, o.config.empty() ? "config" : o.config);
+  } catch (const Error& e) {
+    throw UsageError(e.what());
+  }
+  return cfg;
+}
+
+}  // namespace bc_detail
+
+/// Stage 1 of every prior of methods::Stage1Priors on environment E (named o.env) with pi^H's
+/// history depth D.
+template <class E, std::size_t D>
+int run_bc_on(const BcOptions& o) {
+  using Trainer = typename methods::trainer_for<Stage1, E, methods::PolicyOfDepth<D>,
+                                                methods::Stage1Priors>::type;
+  if (o.out.empty()) throw UsageError("--out DIR is required");
+  const io::Stage1ConfigFile cfg = bc_detail::make_config(o);
+  const io::CheckpointKind state_kind{"apes.stage1-state", 1, o.env};
+  const std::filesystem::path out(o.out);
+  // The trainer is built from the command's config either way (same initial weights); a resumed
+  // run then replaces its whole state with the saved one.
+  auto trainer = std::make_unique<Trainer>(cfg);
+  if (o.resume) {
+    check_same(out, "config.json", io::to_json(cfg));
+    if (finished(out, "bc")) return 0;
+    const io::Checkpoint state = open_state(out, state_kind);
+    try {
+      trainer->load_state(state);
+    } catch (const Error& e) {
+      throw UsageError(std::string("--resume: cannot load the training state: ") + e.what());
+    }
+    std::fprintf(stderr, "stage 1: resuming at update %lld of %lld from %s\n",
+                 static_cast<long long>(trainer->updates()),
+                 static_cast<long long>(cfg.total_updates()),
+                 (out / kStateFolder).string().c_str());
+  } else {
+    start_fresh(out);
+    io::save_config(out / "config.json", cfg);
+  }
+
+  const std::int64_t total = cfg.total_updates();
+  io::ProgressOptions po;
+  po.label = "stage 1";
+  po.unit = "updates";
+  io::Progress progress(total, po);
+  try {
+    trainer->train(
+        [&](const Stage1Progress& p) {
+          progress.set("nll", p.losses->nll);
+          const auto names = Trainer::prior_names();
+          for (std::size_t i = 0; i < names.size(); ++i)
+            if (names[i] == "apes" || names[i] == "apes-h20" || names[i] == "apes-s")
+              progress.set(std::string("kl_") + std::string(names[i]), p.losses->prior_kl[i]);
+          progress.set("H(m)", p.losses->mask_entropy_log10[0]);
+          progress.update(p.update);
+        },
+        [&] {
+          write_state(out, state_kind, *trainer,
+                      {{"updates", trainer->updates()}, {"episodes", trainer->replay().added()}});
+          if (o.inject_nan > 0 && trainer->updates() >= o.inject_nan)
+            trainer->template prior<0>().parameters().back()->value(0, 0) =
+                NAN;  // APES's logit bias
+        });
+  } catch (const Error& e) {
+    throw fault_with_state(e, out);
+  }
+  progress.finish();
+
+  std::fprintf(stderr, "evaluating ...\n");
+  const Stage1Result r = trainer->evaluate();
+  trainer->save_checkpoint(out / "checkpoint");
+
+  nlohmann::json result;
+  result["env"] = o.env;
+  result["preset"] = cfg.preset;
+  result["seed"] = cfg.seed;
+  nlohmann::json priors = nlohmann::json::object();
+  for (const auto& p : r.priors)
+    priors[p.name] = {{"kl", p.kl},
+                      {"kl_level", std::string(to_string(p.kl_level))},
+                      {"mask_entropy_log10", p.mask_entropy_log10}};
+  result["priors"] = priors;
+  result["policy_return_mean"] = r.policy_return_mean;
+  result["policy_success_rate"] = r.policy_success_rate;
+  result["expert_return_mean"] = r.expert_return_mean;
+  result["expert_success_rate"] = r.expert_success_rate;
+  result["random_return_mean"] = r.random_return_mean;
+  result["final_nll"] = r.final_nll;
+  result["updates"] = r.updates;
+  result["episodes"] = r.episodes;
+  result["train_seconds"] = r.train_seconds;
+
+  nlohmann::json att;
+  att["method"] = "apes";
+  att["igf"] = "attention(h20)";
+  att["entropy_log10"] = r.priors.front().mask_entropy_log10;
+  att["value"] = "weight = exp(l_i - max l) (the factor applied), probability = softmax(l)_i";
+  nlohmann::json dims = nlohmann::json::array();
+  for (const MaskValue& m : trainer->attention("apes"))
+    dims.push_back({{"kind", bc_detail::part_name(m.dim.part)},
+                    {"component", m.dim.component},
+                    {"lag", m.dim.lag},
+                    {"weight", m.weight},
+                    {"probability", m.probability}});
+  att["dims"] = dims;
+  io::write_json(out / "attention.json", att);
+  io::write_json(out / "result.json", result);  // last: its presence marks a finished run
+
+  io::Table table({{"prior", 0},
+                   {"KL level", 0},
+                   {"KL (nats)", 4},
+                   {"H(m) log10", 3},
+                   {"paper KL", 2},
+                   {"paper H(m)", 2}});
+  for (const auto& p : r.priors) {
+    const bc_detail::PaperRow* row = bc_detail::paper_row(o.env, p.name);
+    table.add_row({p.name, std::string(to_string(p.kl_level)), p.kl, p.mask_entropy_log10,
+                   row ? io::Cell(row->kl) : io::Cell(""),
+                   row ? io::Cell(row->entropy) : io::Cell("")});
+  }
+  std::cout << "\nstage 1 on " << o.env << " (" << cfg.preset << ", seed " << cfg.seed
+            << "): " << r.updates << " updates, " << r.episodes << " episodes, " << r.train_seconds
+            << " s\n\n";
+  table.print(std::cout);
+  std::printf("\npolicy return %.3f (success %.3f) | expert %.3f | random %.3f | ratio %.3f\n",
+              r.policy_return_mean, r.policy_success_rate, r.expert_return_mean,
+              r.random_return_mean,
+              r.expert_return_mean > 0 ? r.policy_return_mean / r.expert_return_mean : 0.0);
+  std::printf("wrote %s/{config.json, result.json, attention.json, checkpoint/}\n",
+              out.string().c_str());
+  return 0;
+}
+
+}  // namespace apes::cli

@@ -1,0 +1,266 @@
+// The body of `apes transfer` (stage 2) as a template over the environment E and the history
+// depth D of pi^H and the critic. transfer.cpp instantiates it for CorridorMaze (depth 24) and
+// transfer_stack.cpp, compiled only with the Stack domain, for the Bullet Stack domain (depth 5),
+// so that transfer.cpp includes no Bullet header.
+//
+// run_transfer_on<E, D>(o) writes o.out/config.json, run.json, metrics.csv, state/ (the training
+// state, for --resume), checkpoint/ and, last, result.json, and returns result.json.
+#pragma once
+
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+
+#include "apes/algo.hpp"
+#include "apes/core.hpp"
+#include "apes/env.hpp"
+#include "apes/io/json_file.hpp"
+#include "apes/io/progress.hpp"
+#include "apes/io/stage1_config.hpp"
+#include "apes/io/stage2_config.hpp"
+#include "apes/methods.hpp"
+#include "command.hpp"
+#include "environments.hpp"
+#include "resume.hpp"
+#include "stages.hpp"
+
+namespace apes::cli {
+namespace transfer_detail {
+
+inline io::Stage2ConfigFile make_config(const TransferOptions& o, bool with_prior) {
+  io::Stage2ConfigFile cfg;
+  try {
+    cfg = io::Stage2ConfigFile(stage2_preset(o.preset, o.task, with_prior));
+    if (!o.config.empty()) io::load_config(o.config, cfg);
+    if (!o.overrides.empty()) io::apply_overrides(cfg, o.overrides);
+    if (o.seed_given) cfg.seed = o.seed;
+    if (cfg.task != o.task)
+      throw Error("the config's task '" + cfg.task + "' is not --task '" + o.task + "'",
+                  o.config.empty() ? "config" : o.config);
+    if (auto problem = cfg.validate())
+      throw Error(*problem, o.config.empty() ? "config" : o.config);
+  } catch (const Error& e) {
+    throw UsageError(e.what());
+  }
+  return cfg;
+}
+
+/// The stage-1 run's modules: its checkpoint and the sizes its config.json gives. The run must
+/// have been made on `env` (its result.json says).
+inline Stage1Modules stage1_modules(const std::filesystem::path& dir, const std::string& env) {
+  if (!std::filesystem::is_directory(dir))
+    throw UsageError("--from " + dir.string() + ": no such stage-1 run directory");
+  for (const char* f : {"config.json", "result.json", "checkpoint/pi_l.params"})
+    if (!std::filesystem::exists(dir / f))
+      throw UsageError("--from " + dir.string() + " is not a finished stage-1 run: " + f +
+                       " is missing (run apes bc first)");
+  io::Stage1ConfigFile c;
+  try {
+    io::load_config(dir / "config.json", c);
+    const nlohmann::json r = io::read_json(dir / "result.json");
+    if (!r.contains("env") || r["env"] != env)
+      throw Error("the stage-1 run was made on environment " +
+                      (r.contains("env") ? r["env"].dump() : std::string("(unknown)")) + ", not " +
+                      env,
+                  (dir / "result.json").string());
+  } catch (const Error& e) {
+    throw UsageError(e.what());
+  }
+  return Stage1Modules::of(c, dir / "checkpoint");
+}
+
+/// metrics.csv: a header, then one flushed row per progress report. A resumed run keeps the
+/// first `keep` bytes (what the file held at the training-state checkpoint) and appends.
+class Metrics {
+ public:
+  explicit Metrics(const std::filesystem::path& path, std::optional<std::uintmax_t> keep = {}) {
+    if (keep) {
+      std::error_code ec;
+      std::filesystem::resize_file(path, *keep, ec);
+      if (ec)
+        throw Error("cannot cut the file back to the checkpoint: " + ec.message(), path.string());
+      out_.open(path, std::ios::app);
+    } else {
+      out_.open(path, std::ios::trunc);
+    }
+    if (!out_) throw Error("cannot write the file", path.string());
+    if (keep) {
+      bytes_ = *keep;
+    } else {
+      write(
+          "env_steps,updates,episodes,seconds,train_return,eval_return,critic_loss,q_mean,"
+          "kl_prior,kl_uniform,alpha,ratio_mean,target_mean\n");
+    }
+  }
+  /// The bytes the file holds (every row is flushed).
+  std::uintmax_t bytes() const { return bytes_; }
+  void row(const Stage2Progress& p) {
+    const Stage2Losses& l = *p.losses;
+    char buf[512];
+    std::snprintf(
+        buf, sizeof buf, "%lld,%lld,%lld,%.3f,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g\n",
+        static_cast<long long>(p.env_steps), static_cast<long long>(p.updates),
+        static_cast<long long>(p.episodes), p.seconds, p.train_return, p.eval_return, l.critic,
+        l.q_mean, l.kl_prior, l.kl_uniform, l.alpha, l.ratio_mean, l.target_mean);
+    write(buf);
+  }
+
+ private:
+  void write(const std::string& text) {
+    out_ << text;
+    out_.flush();
+    bytes_ += text.size();
+  }
+  std::ofstream out_;
+  std::uintmax_t bytes_ = 0;
+};
+
+}  // namespace transfer_detail
+
+/// Stage 2 of method M on environment E (named o.env) with pi^H's and the critic's history depth
+/// D; o.task is a transfer task of E.
+template <class E, std::size_t D, class M>
+nlohmann::json transfer_on(const TransferOptions& o) {
+  io::Stage2ConfigFile cfg = transfer_detail::make_config(o, methods::needs_stage1_v<M>);
+  if (o.pretrained_high_level) cfg.pretrained_high_level = true;
+  if (cfg.pretrained_high_level && M::flat_policy)
+    throw UsageError("--pretrained-high-level: method " + o.method +
+                     " has a flat policy, no high level to take from stage 1");
+  const bool needs_stage1 = methods::needs_stage1_v<M> || cfg.pretrained_high_level;
+  Stage1Modules modules;
+  if (needs_stage1) {
+    if (o.from.empty())
+      throw UsageError("method " + o.method +
+                       (cfg.pretrained_high_level ? " with --pretrained-high-level" : "") +
+                       " reuses stage-1 modules: give the stage-1 run with --from BCDIR");
+    modules = transfer_detail::stage1_modules(o.from, o.env);
+  }
+  const std::filesystem::path out(o.out);
+  const io::CheckpointKind state_kind{"apes.stage2-state", 1, o.env};
+  const nlohmann::json run_info = {{"method", o.method},
+                                   {"env", o.env},
+                                   {"task", o.task},
+                                   {"from", needs_stage1 ? o.from : std::string()}};
+  // The trainer is built from the command's options either way (the same construction); a
+  // resumed run then replaces its whole state with the saved one.
+  methods::Transfer<E, M, D> trainer(cfg, E::transfer_task(o.task),
+                                     needs_stage1 ? &modules : nullptr);
+  std::optional<std::uintmax_t> metrics_kept;
+  if (o.resume) {
+    check_same(out, "config.json", io::to_json(cfg));
+    check_same(out, "run.json", run_info);
+    if (finished(out, "transfer")) return io::read_json(out / "result.json");
+    const io::Checkpoint state = open_state(out, state_kind);
+    try {
+      trainer.load_state(state);
+      metrics_kept = state.info().at("metrics_bytes").get<std::uintmax_t>();
+    } catch (const std::exception& e) {
+      throw UsageError(std::string("--resume: cannot load the training state: ") + e.what());
+    }
+    std::fprintf(stderr, "stage 2: resuming at env step %lld of %lld from %s\n",
+                 static_cast<long long>(trainer.env_steps()), static_cast<long long>(cfg.env_steps),
+                 (out / kStateFolder).string().c_str());
+  } else {
+    start_fresh(out);
+    io::save_config(out / "config.json", cfg);
+    io::write_json(out / "run.json", run_info);
+  }
+
+  transfer_detail::Metrics metrics(out / "metrics.csv", metrics_kept);
+  io::ProgressOptions po;
+  po.label = "stage 2 " + o.method;
+  po.unit = "env steps";
+  io::Progress progress(cfg.env_steps, po);
+  try {
+    trainer.train(
+        [&](const Stage2Progress& p) {
+          metrics.row(p);
+          progress.set("return", p.train_return);
+          if (std::isfinite(p.eval_return)) progress.set("eval", p.eval_return);
+          progress.set("Q", p.losses->q_mean);
+          if (methods::has_prior_v<M>) progress.set("kl0", p.losses->kl_prior);
+          progress.update(p.env_steps);
+        },
+        [&] {
+          write_state(out, state_kind, trainer,
+                      {{"env_steps", trainer.env_steps()},
+                       {"updates", trainer.updates()},
+                       {"metrics_bytes", metrics.bytes()}});
+          if (o.inject_nan > 0 && trainer.env_steps() >= o.inject_nan)
+            trainer.critic().online(0).parameters().back()->value(0, 0) = NAN;  // Q_1's bias
+        });
+  } catch (const Error& e) {
+    throw fault_with_state(e, out);
+  }
+  progress.finish();
+  const Stage2Result r = trainer.result();
+  trainer.save_checkpoint(out / "checkpoint");
+
+  nlohmann::json result;
+  result["method"] = o.method;
+  result["env"] = o.env;
+  result["task"] = o.task;
+  result["seed"] = cfg.seed;
+  result["preset"] = cfg.preset;
+  result["from"] = needs_stage1 ? o.from : std::string();
+  result["pretrained_high_level"] = cfg.pretrained_high_level;
+  result["env_steps"] = r.env_steps;
+  result["updates"] = r.updates;
+  result["episodes"] = r.episodes;
+  result["wall_seconds"] = r.train_seconds;
+  result["return_mean"] = r.return_mean;
+  result["return_std"] = r.return_std;
+  result["success_rate"] = r.success_rate;
+  result["eval_episodes"] = r.eval_episodes;
+  result["eval_deterministic"] = cfg.eval_deterministic;
+  nlohmann::json curve = nlohmann::json::array();
+  for (const auto& [steps, ret] : r.curve) curve.push_back({steps, ret});
+  result["curve"] = curve;
+  double pm = 0, ps = 0;
+  if (paper_result(o.method, o.task, pm, ps)) result["paper"] = {{"mean", pm}, {"std", ps}};
+  io::write_json(out / "result.json", result);
+
+  if (!o.quiet_table) {
+    std::printf("\nstage 2: %s on %s %s (%s, seed %llu): %lld env steps, %lld updates, %.1f s\n",
+                o.method.c_str(), o.env.c_str(), o.task.c_str(), cfg.preset.c_str(),
+                static_cast<unsigned long long>(cfg.seed), static_cast<long long>(r.env_steps),
+                static_cast<long long>(r.updates), r.train_seconds);
+    std::printf("return over %lld episodes: %.3f +- %.3f (success %.2f)",
+                static_cast<long long>(r.eval_episodes), r.return_mean, r.return_std,
+                r.success_rate);
+    if (result.contains("paper")) std::printf("; paper %.2f +- %.2f", pm, ps);
+    std::printf("\nwrote %s/{config.json, run.json, metrics.csv, result.json, checkpoint/}\n",
+                out.string().c_str());
+  }
+  return result;
+}
+
+/// Stage 2 of the method o.method on environment E (named o.env) with history depth D.
+template <class E, std::size_t D>
+nlohmann::json run_transfer_on(const TransferOptions& o) {
+  if (o.out.empty()) throw UsageError("--out DIR is required");
+  bool known = false;
+  for (std::string_view t : E::transfer_task_names()) known = known || t == o.task;
+  if (!known)
+    throw UsageError("unknown task '" + o.task + "' for environment '" + o.env +
+                     "'; valid tasks: " + join(E::transfer_task_names()));
+  nlohmann::json result;
+  try {
+    methods::with_method(methods::All{}, o.method, [&](auto tag) {
+      result = transfer_on<E, D, typename decltype(tag)::type>(o);
+    });
+  } catch (const Error& e) {
+    if (std::string(e.what()).find("unknown method") != std::string::npos)
+      throw UsageError(e.what());
+    throw;
+  }
+  return result;
+}
+
+}  // namespace apes::cli

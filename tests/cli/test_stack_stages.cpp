@@ -1,0 +1,237 @@
+// `apes bc`, `apes transfer`, `apes run` and `apes sweep` on the Bullet Stack domain (issue 6,
+// section 6) on the smoke preset: the files they write, determinism by seed, a resumed run that
+// ends bit-identical to an uninterrupted one, and the refusal of a stage-1 run of another env.
+#include <unistd.h>
+
+#include <catch2/catch.hpp>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "../support/run_cli.hpp"
+
+#if defined(APES_CLI) && defined(APES_CLI_WITH_STACK)
+namespace {
+namespace fs = std::filesystem;
+using apes::test::file_bytes;
+using apes::test::has;
+using apes::test::metrics_without_seconds;
+using apes::test::quoted;
+using apes::test::read_json;
+using apes::test::without_wall_clock;
+
+apes::test::Run cli(const std::string& args) { return apes::test::run_apes(APES_CLI, args); }
+/// One scratch directory per process and name (ctest runs test cases in parallel processes).
+fs::path scratch(const std::string& name) {
+  return apes::test::scratch("stack-stages-" + name + "-" + std::to_string(getpid()));
+}
+
+const std::string kBc = "bc --env stack --preset smoke --seed 2 --out ";
+const std::string kTransfer = "transfer --env stack --task blocks-4 --preset smoke ";
+
+/// One smoke stage-1 run on Stack shared by the test cases of this process.
+const fs::path& bc_run() {
+  static const fs::path dir = [] {
+    auto d = scratch("bc");
+    const auto r = cli(kBc + quoted(d));
+    INFO(r.out);
+    REQUIRE(r.code == 0);
+    return d;
+  }();
+  return dir;
+}
+}  // namespace
+
+TEST_CASE("apes bc --env stack writes a stage-1 run of depth 5 with every prior") {
+  const auto r = read_json(bc_run() / "result.json");
+  CHECK(r.at("env") == "stack");
+  CHECK(r.at("preset") == "smoke");
+  CHECK(r.at("seed") == 2);
+  for (const char* p : {"apes", "apes-h20", "apes-h10", "apes-h1", "apes-s"}) {
+    INFO(p);
+    REQUIRE(r.at("priors").contains(p));
+    CHECK(r["priors"][p].at("kl").get<double>() >= 0);
+    CHECK(fs::exists(bc_run() / "checkpoint" / (std::string(p) + ".params")));
+  }
+  CHECK(r.at("expert_return_mean").get<double>() > 1.0);  // the expert stacks the source pairs
+  CHECK(r.at("episodes") == 40);
+  const auto cfg = read_json(bc_run() / "config.json");
+  CHECK(cfg.at("high_depth") == 5);  // appendix D: pi^H's history depth on Stack
+  CHECK(cfg.at("episodes") == 40);
+  CHECK(fs::exists(bc_run() / "checkpoint" / "pi_l.params"));
+  CHECK(fs::exists(bc_run() / "attention.json"));
+  // The same seed again: the same result.json, bit for bit but the wall-clock time.
+  const auto again = scratch("bc-again");
+  REQUIRE(cli(kBc + quoted(again)).code == 0);
+  CHECK(without_wall_clock(read_json(again / "result.json")) == without_wall_clock(r));
+  CHECK(file_bytes(again / "attention.json") == file_bytes(bc_run() / "attention.json"));
+  fs::remove_all(again);
+}
+
+TEST_CASE("apes run --env stack does both stages on blocks-4 beside the paper's Stack column") {
+  const auto dir = scratch("run");
+  const auto r =
+      cli("run --env stack --method apes --method rec-sac --preset smoke --seed 1 --out " +
+          quoted(dir));
+  INFO(r.out);
+  REQUIRE(r.code == 0);
+  CHECK(has(r.out, "APES end to end on stack blocks-4"));
+  CHECK(has(r.out, "3.36"));  // APES's blocks-4 number in Table 2
+  for (const char* m : {"apes", "rec-sac"}) {
+    INFO(m);
+    const auto res = read_json(dir / m / "result.json");
+    CHECK(res.at("method") == m);
+    CHECK(res.at("env") == "stack");
+    CHECK(res.at("task") == "blocks-4");
+    CHECK(res.at("seed") == 1);
+    CHECK(res.at("env_steps").get<int>() >= 600);
+    CHECK(res.at("eval_episodes") == 5);
+    CHECK(!res.at("curve").empty());
+    CHECK(res.at("return_mean").get<double>() >= 0);
+    CHECK(res.at("return_mean").get<double>() <= 4);
+    CHECK(read_json(dir / m / "run.json").at("env") == "stack");
+    CHECK(read_json(dir / m / "config.json").at("task") == "blocks-4");
+  }
+  CHECK(read_json(dir / "apes" / "result.json").at("paper").at("mean") == 3.36);
+  CHECK(read_json(dir / "rec-sac" / "result.json").at("paper").at("mean") == 0.01);
+  CHECK(read_json(dir / "bc" / "result.json").at("env") == "stack");
+  fs::remove_all(dir);
+}
+
+TEST_CASE("apes transfer --env stack gives a bit-identical result.json for a seed") {
+  const auto a = scratch("det-a"), b = scratch("det-b"), c = scratch("det-c");
+  const std::string args = kTransfer + "--method apes-h1 --from " + quoted(bc_run()) + " --out ";
+  REQUIRE(cli(args + quoted(a) + " --seed 3").code == 0);
+  REQUIRE(cli(args + quoted(b) + " --seed 3").code == 0);
+  REQUIRE(cli(args + quoted(c) + " --seed 4").code == 0);
+  CHECK(without_wall_clock(read_json(a / "result.json")) ==
+        without_wall_clock(read_json(b / "result.json")));
+  CHECK(metrics_without_seconds(a / "metrics.csv") == metrics_without_seconds(b / "metrics.csv"));
+  CHECK(metrics_without_seconds(a / "metrics.csv") != metrics_without_seconds(c / "metrics.csv"));
+  for (const auto& d : {a, b, c}) fs::remove_all(d);
+}
+
+TEST_CASE("interrupted stack runs resumed with --resume end as uninterrupted ones") {
+  // --inject-nan stops a run (exit code 1) right after a training-state checkpoint; the resumed
+  // run continues from that state without the NaN.
+  SECTION("stage 1") {
+    const auto cut = scratch("bc-cut");
+    const auto stopped = cli(kBc + quoted(cut) + " --inject-nan 16");
+    INFO(stopped.out);
+    REQUIRE(stopped.code == 1);
+    REQUIRE(!fs::exists(cut / "result.json"));
+    const auto r = cli(kBc + quoted(cut) + " --resume");
+    INFO(r.out);
+    REQUIRE(r.code == 0);
+    CHECK(has(r.out, "resuming at update 16"));
+    CHECK(without_wall_clock(read_json(cut / "result.json")) ==
+          without_wall_clock(read_json(bc_run() / "result.json")));
+    for (const auto& f : fs::directory_iterator(bc_run() / "checkpoint")) {
+      INFO(f.path().filename());
+      CHECK(file_bytes(cut / "checkpoint" / f.path().filename()) == file_bytes(f.path()));
+    }
+    fs::remove_all(cut);
+  }
+  SECTION("stage 2") {
+    for (const char* method : {"apes", "rec-sac"}) {
+      INFO(method);
+      const auto whole = scratch("tr-whole"), cut = scratch("tr-cut");
+      const std::string common =
+          kTransfer + "--method " + method + " --seed 5 --from " + quoted(bc_run()) + " --out ";
+      REQUIRE(cli(common + quoted(whole)).code == 0);
+      const auto stopped = cli(common + quoted(cut) + " --inject-nan 200");
+      INFO(stopped.out);
+      REQUIRE(stopped.code == 1);
+      const auto r = cli(common + quoted(cut) + " --resume");
+      INFO(r.out);
+      REQUIRE(r.code == 0);
+      CHECK(has(r.out, "resuming at env step 260"));
+      CHECK(without_wall_clock(read_json(cut / "result.json")) ==
+            without_wall_clock(read_json(whole / "result.json")));
+      CHECK(metrics_without_seconds(cut / "metrics.csv") ==
+            metrics_without_seconds(whole / "metrics.csv"));
+      for (const auto& f : fs::directory_iterator(whole / "checkpoint")) {
+        INFO(f.path().filename());
+        CHECK(file_bytes(cut / "checkpoint" / f.path().filename()) == file_bytes(f.path()));
+      }
+      fs::remove_all(whole);
+      fs::remove_all(cut);
+    }
+  }
+}
+
+TEST_CASE(
+    "a stage-1 run of another env, or a corridor task, is refused on stack with exit code 2") {
+  const auto corridor_bc = scratch("corridor-bc"), out = scratch("refused");
+  REQUIRE(cli("bc --env corridor --preset smoke --seed 1 --out " + quoted(corridor_bc)).code == 0);
+  struct Case {
+    std::string args, message;
+  };
+  const Case cases[] = {
+      {kTransfer + "--method apes --from " + quoted(corridor_bc),
+       "made on environment \"corridor\", not stack"},
+      {"transfer --env corridor --task sparse-2 --preset smoke --method apes --from " +
+           quoted(bc_run()),
+       "made on environment \"stack\", not corridor"},
+      {"transfer --env stack --task sparse-2 --preset smoke --method apes --from " +
+           quoted(bc_run()),
+       "unknown task 'sparse-2' for environment 'stack'; valid tasks: blocks-4"},
+      {kTransfer + "--method apes", "--from"},
+      {"bc --env stack --preset smoke --set high_depth=24", "must be 5"},
+  };
+  for (const auto& c : cases) {
+    const auto r = cli(c.args + " --out " + quoted(out));
+    INFO(c.args << "\n" << r.out);
+    CHECK(r.code == 2);
+    CHECK(has(r.out, c.message));
+    CHECK(!fs::exists(out / "result.json"));
+  }
+  // A corridor run resumed as a stack run: another config (pi^H's depth first).
+  const auto r = cli(kBc + quoted(corridor_bc) + " --resume");
+  CHECK(r.code == 2);
+  CHECK(has(r.out, "differs from this command's"));
+  fs::remove_all(corridor_bc);
+  fs::remove_all(out);
+}
+
+TEST_CASE("apes sweep plans and runs stack groups") {
+  const auto dir = scratch("sweep");
+  fs::create_directories(dir);
+  const fs::path spec = dir / "spec.json";
+  std::ofstream(spec) << R"({"name": "stack-smoke", "preset": "smoke", "seeds": [0],
+    "groups": [{"env": "stack", "tasks": ["blocks-4"], "methods": ["apes", "rec-sac"]},
+               {"env": "stack", "seeds": [1]}]})";
+  const auto plan = cli("sweep " + quoted(spec) + " --out " + quoted(dir / "out") + " --dry-run");
+  INFO(plan.out);
+  REQUIRE(plan.code == 0);
+  CHECK(has(plan.out, "bc --env stack --preset smoke --seed 0 --out bc/stack/seed-0"));
+  CHECK(has(plan.out, "bc --env stack --preset smoke --seed 1 --out bc/stack/seed-1"));
+  CHECK(has(plan.out,
+            "transfer --env stack --task blocks-4 --method apes --from bc/stack/seed-0 "
+            "--preset smoke --seed 0 --out stack/blocks-4/apes/seed-0"));
+  CHECK(has(plan.out, "4 runs"));
+  // A corridor task in a stack group, and an override that no stack preset knows.
+  std::ofstream(dir / "bad-task.json")
+      << R"({"name": "x", "groups": [{"env": "stack", "tasks": ["sparse-2"], "methods": ["apes"]}]})";
+  auto r =
+      cli("sweep " + quoted(dir / "bad-task.json") + " --out " + quoted(dir / "x") + " --dry-run");
+  CHECK(r.code == 2);
+  CHECK(has(r.out, "unknown task 'sparse-2' for environment 'stack'; valid tasks: blocks-4"));
+  std::ofstream(dir / "bad-set.json")
+      << R"({"name": "x", "stage1_set": ["high_depth=24"], "groups": [{"env": "stack"}]})";
+  r = cli("sweep " + quoted(dir / "bad-set.json") + " --out " + quoted(dir / "x") + " --dry-run");
+  CHECK(r.code == 2);
+  CHECK(has(r.out, "stage1_set"));
+
+  const auto run = cli("sweep " + quoted(spec) + " --out " + quoted(dir / "out") + " --jobs 2");
+  INFO(run.out);
+  REQUIRE(run.code == 0);
+  for (const char* id : {"bc/stack/seed-0", "bc/stack/seed-1", "stack/blocks-4/apes/seed-0",
+                         "stack/blocks-4/rec-sac/seed-0"})
+    CHECK(fs::exists(dir / "out" / id / "result.json"));
+  CHECK(has(run.out, "3.36"));  // the summary's paper column
+  const auto index = read_json(dir / "out" / "sweep-stack-smoke.json");
+  CHECK(index.at("counts").at("done") == 4);
+  fs::remove_all(dir);
+}
+#endif
