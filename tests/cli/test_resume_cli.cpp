@@ -40,7 +40,10 @@ extern char** environ;
 #ifdef APES_CLI
 namespace {
 namespace fs = std::filesystem;
+using apes::test::check_same_files;
+using apes::test::file_bytes;
 using apes::test::metrics_without_seconds;
+using apes::test::quoted;
 using apes::test::read_json;
 using apes::test::without_wall_clock;
 
@@ -51,14 +54,6 @@ bool has(const std::string& s, const std::string& what) {
 /// One scratch directory per process and name (ctest runs test cases in parallel processes).
 fs::path scratch(const std::string& name) {
   return apes::test::scratch("resume-" + name + "-" + std::to_string(getpid()));
-}
-std::string quoted(const fs::path& p) { return "'" + p.string() + "'"; }
-
-std::string file_bytes(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
 }
 
 /// Starts `apes <args>` with one OpenMP thread, its output into `log`; returns its pid.
@@ -162,10 +157,7 @@ TEST_CASE("apes bc killed at a random moment and resumed ends as an uninterrupte
                   expected.at("train_seconds").get<double>());
   CHECK(without_wall_clock(read_json(cut / "result.json")) == without_wall_clock(expected));
   CHECK(file_bytes(cut / "attention.json") == file_bytes(whole / "attention.json"));
-  for (const auto& f : fs::directory_iterator(whole / "checkpoint")) {
-    INFO(f.path().filename());
-    CHECK(file_bytes(cut / "checkpoint" / f.path().filename()) == file_bytes(f.path()));
-  }
+  check_same_files(cut / "checkpoint", whole / "checkpoint");
   fs::remove_all(whole);
   fs::remove_all(cut);
 }
@@ -184,10 +176,7 @@ TEST_CASE("apes transfer killed at a random moment and resumed ends as an uninte
     CHECK(without_wall_clock(read_json(cut / "result.json")) == without_wall_clock(expected));
     CHECK(metrics_without_seconds(cut / "metrics.csv") ==
           metrics_without_seconds(whole / "metrics.csv"));
-    for (const auto& f : fs::directory_iterator(whole / "checkpoint")) {
-      INFO(f.path().filename());
-      CHECK(file_bytes(cut / "checkpoint" / f.path().filename()) == file_bytes(f.path()));
-    }
+    check_same_files(cut / "checkpoint", whole / "checkpoint");
   }
   fs::remove_all(whole);
   fs::remove_all(cut);

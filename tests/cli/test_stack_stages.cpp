@@ -13,6 +13,7 @@
 #if defined(APES_CLI) && defined(APES_CLI_WITH_STACK)
 namespace {
 namespace fs = std::filesystem;
+using apes::test::check_same_files;
 using apes::test::file_bytes;
 using apes::test::has;
 using apes::test::metrics_without_seconds;
@@ -126,10 +127,7 @@ TEST_CASE("interrupted stack runs resumed with --resume end as uninterrupted one
     CHECK(has(r.out, "resuming at update 16"));
     CHECK(without_wall_clock(read_json(cut / "result.json")) ==
           without_wall_clock(read_json(bc_run() / "result.json")));
-    for (const auto& f : fs::directory_iterator(bc_run() / "checkpoint")) {
-      INFO(f.path().filename());
-      CHECK(file_bytes(cut / "checkpoint" / f.path().filename()) == file_bytes(f.path()));
-    }
+    check_same_files(cut / "checkpoint", bc_run() / "checkpoint");
     fs::remove_all(cut);
   }
   SECTION("stage 2") {
@@ -150,10 +148,7 @@ TEST_CASE("interrupted stack runs resumed with --resume end as uninterrupted one
             without_wall_clock(read_json(whole / "result.json")));
       CHECK(metrics_without_seconds(cut / "metrics.csv") ==
             metrics_without_seconds(whole / "metrics.csv"));
-      for (const auto& f : fs::directory_iterator(whole / "checkpoint")) {
-        INFO(f.path().filename());
-        CHECK(file_bytes(cut / "checkpoint" / f.path().filename()) == file_bytes(f.path()));
-      }
+      check_same_files(cut / "checkpoint", whole / "checkpoint");
       fs::remove_all(whole);
       fs::remove_all(cut);
     }

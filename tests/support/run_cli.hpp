@@ -82,6 +82,16 @@ inline std::string file_bytes(const std::filesystem::path& p) {
   return s.str();
 }
 
+/// Checks that every file of folder `reference` has a byte-identical twin of the same name in
+/// `dir` (a resumed run's checkpoint against the uninterrupted run's).
+inline void check_same_files(const std::filesystem::path& dir,
+                             const std::filesystem::path& reference) {
+  for (const auto& f : std::filesystem::directory_iterator(reference)) {
+    INFO(f.path().filename());
+    CHECK(file_bytes(dir / f.path().filename()) == file_bytes(f.path()));
+  }
+}
+
 /// A fresh, empty scratch directory under the temporary directory.
 inline std::filesystem::path scratch(const std::string& name) {
   auto p = std::filesystem::temp_directory_path() / ("apes-test-" + name);
