@@ -7,6 +7,7 @@
 // state, for --resume), checkpoint/ and, last, result.json, and returns result.json.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -16,9 +17,12 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "apes/algo.hpp"
 #include "apes/core.hpp"
+#include "apes/core/file.hpp"
+#include "apes/core/hash.hpp"
 #include "apes/env.hpp"
 #include "apes/io/json_file.hpp"
 #include "apes/io/progress.hpp"
@@ -73,6 +77,45 @@ inline Stage1Modules stage1_modules(const std::filesystem::path& dir, const std:
     throw UsageError(e.what());
   }
   return Stage1Modules::of(c, dir / "checkpoint");
+}
+
+/// The fingerprint of a stage-1 run's modules: FNV-1a over the names and bytes of every file in
+/// DIR/checkpoint/, in name order. A stage-2 run records it (run.json, result.json), so that
+/// --resume refuses to continue, or to call finished, a run trained from other modules (the
+/// stage-1 run was made again, on another CPU or by another version).
+inline std::string stage1_fingerprint(const std::filesystem::path& dir) {
+  std::vector<std::filesystem::path> files;
+  for (const auto& e : std::filesystem::directory_iterator(dir / "checkpoint"))
+    if (e.is_regular_file()) files.push_back(e.path());
+  std::sort(files.begin(), files.end());
+  std::uint64_t h = kFnv1a64Offset;
+  for (const auto& f : files) {
+    const std::string name = f.filename().string();
+    h = fnv1a64({reinterpret_cast<const std::uint8_t*>(name.data()), name.size() + 1}, h);
+    h = fnv1a64(read_file_bytes(f), h);
+  }
+  char text[32];
+  std::snprintf(text, sizeof text, "fnv1a64:%016llx", static_cast<unsigned long long>(h));
+  return text;
+}
+
+/// --resume of a stage-2 run: its run.json must be this command's. A run made before stage-2
+/// runs recorded their stage-1 fingerprint is accepted without that check (said on stderr).
+inline void check_same_run(const std::filesystem::path& out, nlohmann::json command) {
+  if (command.contains("from_checkpoint") && !command["from_checkpoint"].get<std::string>().empty())
+    try {
+      const nlohmann::json saved = io::read_json(out / "run.json");
+      if (saved.is_object() && !saved.contains("from_checkpoint")) {
+        std::fprintf(stderr,
+                     "apes transfer: %s records no stage-1 fingerprint (made by an older apes); "
+                     "not checking that its stage-1 modules are --from's\n",
+                     (out / "run.json").string().c_str());
+        command.erase("from_checkpoint");
+      }
+    } catch (const Error&) {
+      // check_same reports the unreadable file
+    }
+  check_same(out, "run.json", command);
 }
 
 /// metrics.csv: a header, then one flushed row per progress report. A resumed run keeps the
@@ -146,7 +189,10 @@ nlohmann::json transfer_on(const TransferOptions& o) {
   const nlohmann::json run_info = {{"method", o.method},
                                    {"env", o.env},
                                    {"task", o.task},
-                                   {"from", needs_stage1 ? o.from : std::string()}};
+                                   {"from", needs_stage1 ? o.from : std::string()},
+                                   {"from_checkpoint", needs_stage1
+                                                           ? transfer_detail::stage1_fingerprint(o.from)
+                                                           : std::string()}};
   // The trainer is built from the command's options either way (the same construction); a
   // resumed run then replaces its whole state with the saved one.
   methods::Transfer<E, M, D> trainer(cfg, E::transfer_task(o.task),
@@ -154,7 +200,7 @@ nlohmann::json transfer_on(const TransferOptions& o) {
   std::optional<std::uintmax_t> metrics_kept;
   if (o.resume) {
     check_same(out, "config.json", io::to_json(cfg));
-    check_same(out, "run.json", run_info);
+    transfer_detail::check_same_run(out, run_info);
     if (finished(out, "transfer")) return io::read_json(out / "result.json");
     const io::Checkpoint state = open_state(out, state_kind);
     try {
@@ -209,6 +255,7 @@ nlohmann::json transfer_on(const TransferOptions& o) {
   result["seed"] = cfg.seed;
   result["preset"] = cfg.preset;
   result["from"] = needs_stage1 ? o.from : std::string();
+  result["from_checkpoint"] = run_info["from_checkpoint"];
   result["pretrained_high_level"] = cfg.pretrained_high_level;
   result["env_steps"] = r.env_steps;
   result["updates"] = r.updates;

@@ -5,7 +5,8 @@
 //   uninterrupted run with the same seed, bit for bit, except the wall-clock fields (result.json's
 //   train_seconds and wall_seconds, metrics.csv's seconds column);
 // - --resume refuses a directory without a training state or with another config (exit 2), and
-//   leaves a finished run as it is (exit 0);
+//   leaves a finished run as it is (exit 0); a stage-2 run refuses to resume (or to count as
+//   finished) when the stage-1 run under its --from now holds other modules;
 // - a NaN injected into a module stops training with a message naming the module, the loss and
 //   the step, exit code 1, and the last training state still loads;
 // - two runs with the same seed give the same result.json, another seed another.
@@ -225,6 +226,42 @@ TEST_CASE("resuming refuses a run without a training state or with another confi
   CHECK(r.code == 0);
   CHECK(has(r.out, "is finished"));
   for (const auto& d : {dir, bare, tr}) fs::remove_all(d);
+}
+
+TEST_CASE("resuming a stage-2 run refuses another stage-1 run's modules under the same --from") {
+  const auto from = scratch("fp-from"), tr = scratch("fp-tr");
+  REQUIRE(cli("bc --preset smoke --seed 3 --out " + quoted(from)).code == 0);
+  const std::string transfer = "transfer --task sparse-2 --preset smoke --seed 1 --method apes "
+                               "--from " + quoted(from) + " --out " + quoted(tr);
+  REQUIRE(cli(transfer).code == 0);
+  const auto run = read_json(tr / "run.json");
+  const auto result = read_json(tr / "result.json");
+  const std::string fingerprint = run.at("from_checkpoint").get<std::string>();
+  CHECK(fingerprint.rfind("fnv1a64:", 0) == 0);
+  CHECK(fingerprint.size() == 8 + 16);
+  CHECK(result.at("from_checkpoint") == fingerprint);
+  // The same stage-1 run: a finished stage-2 run stays finished.
+  auto r = cli(transfer + " --resume");
+  CHECK(r.code == 0);
+  CHECK(has(r.out, "is finished"));
+
+  // Stage 1 made again into the same folder with another seed: other modules, same path.
+  REQUIRE(cli("bc --preset smoke --seed 4 --out " + quoted(from)).code == 0);
+  const std::string stage2_result = file_bytes(tr / "result.json");
+  r = cli(transfer + " --resume");
+  INFO(r.out);
+  CHECK(r.code == 2);
+  CHECK(has(r.out, "run.json differs from this command's at key 'from_checkpoint'"));
+  CHECK(file_bytes(tr / "result.json") == stage2_result);
+
+  // A run made before run.json recorded the fingerprint is resumed without the check.
+  auto old_run = run;
+  old_run.erase("from_checkpoint");
+  std::ofstream(tr / "run.json") << old_run.dump(2);
+  r = cli(transfer + " --resume");
+  CHECK(r.code == 0);
+  CHECK(has(r.out, "records no stage-1 fingerprint"));
+  for (const auto& d : {from, tr}) fs::remove_all(d);
 }
 
 TEST_CASE("a NaN in a prior stops apes bc naming the module, the loss and the update") {
