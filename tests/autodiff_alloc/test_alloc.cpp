@@ -2,7 +2,8 @@
 // allocation. This executable replaces the global operator new / delete AND the C allocator
 // (malloc, calloc, realloc, posix_memalign, aligned_alloc, memalign; Eigen allocates through
 // malloc, libgomp too), forwarding to glibc's __libc_* functions and counting calls while a
-// flag is set. It lives in its own test folder so the replacement affects no other test.
+// flag is set (counting.hpp). It lives in its own test folder so the replacement affects no other
+// test; test_collect_alloc.cpp uses the same counter for stage 2's collection.
 // Under AddressSanitizer every block must be ASan's: the C allocator stays ASan's and is counted
 // through ASan's allocation hook, and operator new takes its blocks from ASan's malloc.
 #include <atomic>
@@ -10,6 +11,8 @@
 #include <cstddef>
 #include <cstdlib>
 #include <new>
+
+#include "counting.hpp"
 
 #include <malloc.h>
 #include <Eigen/Core>  // declares the C allocator (mm_malloc.h) before the definitions below
@@ -29,10 +32,16 @@ void __libc_free(void*);
 }
 #endif
 
-namespace {
+namespace apes::test::alloc {
 std::atomic<bool> g_counting{false};
 std::atomic<long> g_news{0};
 std::atomic<long> g_mallocs{0};
+}  // namespace apes::test::alloc
+
+namespace {
+using apes::test::alloc::g_counting;
+using apes::test::alloc::g_mallocs;
+using apes::test::alloc::g_news;
 
 void count_malloc() {
   if (g_counting.load(std::memory_order_relaxed)) g_mallocs.fetch_add(1);
@@ -150,15 +159,7 @@ namespace {
 using namespace apes;
 using namespace apes::ad;
 
-/// Counts allocations made while alive (no Catch2 macro may run inside its scope).
-struct Counting {
-  Counting() {
-    g_news = 0;
-    g_mallocs = 0;
-    g_counting = true;
-  }
-  ~Counting() { g_counting = false; }
-};
+using apes::test::alloc::Counting;
 
 template <class S>
 Matrix<S> random(Rng& rng, Index r, Index c, double scale) {
