@@ -1,5 +1,5 @@
 // Stack throughput: env steps per second of the Bullet Stack domain driven by its scripted expert
-// (noise std 0.1), on one core. Items per second = env steps per second; one step is 15 physics
+// (noise std 0.07), on one core. Items per second = env steps per second; one step is 15 physics
 // substeps of 8 ms plus one damped-least-squares IK solve. Episodes reset when they end, and a
 // reset rebuilds the Bullet world (included in the time, as in training).
 //

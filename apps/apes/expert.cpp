@@ -53,7 +53,7 @@ void setup_expert(CLI::App& app, Outcome& outcome) {
       "The corridor expert samples uniformly inside the bin of the optimal move (appendix "
       "C.1);\nthe pendulum expert is an energy-based swing-up with a PD controller near the "
       "top;\nthe stack expert is appendix C.2's six-segment pick-and-place controller with "
-      "Gaussian\naction noise (std 0.1, docs/stack.md).");
+      "Gaussian\naction noise (std 0.07, docs/stack.md).");
   cmd->callback([opt, &outcome] {
     run("expert", outcome, [&] {
       if (opt->env == kStackName) return evaluate_stack_expert(*opt);

@@ -46,7 +46,7 @@ struct StackConfig {
   // The expert (stack_env.hpp). The paper's noise std 0.2 made the expert fail here (1 cm of
   // random TCP motion per step); 0.1 and a 12 mm release tolerance were measured (docs/stack.md:
   // 10 mm cost too many steps chasing the noise once the path check kept blocks off the rim).
-  double expert_noise = 0.1;          // std of the Gaussian action noise (motion dims only)
+  double expert_noise = 0.07;         // std of the Gaussian action noise (motion dims only)
   double over_pad_tolerance = 0.012;  // m: release when the block's xy is this close to the pad
 };
 
