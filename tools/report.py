@@ -155,9 +155,37 @@ def check(text, ok):
     return f"- {'**holds**' if ok else '**does not hold**'}: {text}"
 
 
+def stack_trends(stage2):
+    """Issue 6's reading of the paper's Stack column of Table 2 (blocks-4)."""
+    t = "blocks-4"
+    m = {k: mean_of(stage2, "stack", t, k) for k in TABLE2}
+
+    def line(text, keys, ok):
+        have = all(m[k] is not None for k in keys)
+        detail = " (" + ", ".join(f"{NAMES[k]} {m[k]:.2f}" for k in keys) + ")" if have else ""
+        return check(text + detail, ok(m) if have else None)
+
+    abl = ["apes-h20", "apes-h10", "apes-h1", "apes-s", "apes-no-prior"]
+    present = [k for k in abl if m[k] is not None]  # H10 is not among issue 6's methods
+    return [
+        line("APES ≥ every ablation run on blocks-4 (paper: APES 3.36 > H1 3.13 > S 2.05 > "
+             "H10 1.25 > H20 1.10 > no_prior 0.00)", ["apes"] + present,
+             lambda m: all(m["apes"] >= m[k] for k in present)),
+        line("APES-H1 and APES-S above APES-H20 on blocks-4 (less information transfers "
+             "better: paper 3.13, 2.05 vs 1.10)", ["apes-h1", "apes-s", "apes-h20"],
+             lambda m: min(m["apes-h1"], m["apes-s"]) > m["apes-h20"]),
+        line("APES-H1 above APES-S on blocks-4 (paper 3.13 vs 2.05)", ["apes-h1", "apes-s"],
+             lambda m: m["apes-h1"] > m["apes-s"]),
+        line("APES-no_prior and RecSAC near 0 (< 0.1) on blocks-4 (paper 0.00, 0.01)",
+             ["apes-no-prior", "rec-sac"],
+             lambda m: m["apes-no-prior"] < 0.1 and m["rec-sac"] < 0.1),
+    ]
+
+
 def trends(stage2, stage1):
     out = []
     c = "corridor"
+    corridor = any(k[0] == c for k in stage2) or c in stage1
     m = {(t, k): mean_of(stage2, c, t, k) for t in ("sparse-2", "semi-sparse-4")
          for k in TABLE2 + TABLE3}
 
@@ -195,6 +223,8 @@ def trends(stage2, stage1):
         "APES-H1-flat < APES-H1-KL-a ≤ APES-H1 on semi-sparse-4 (Table 3)" +
         (" (" + ", ".join(fmt(t, k[1]) for k in keys) + ")" if have(*keys) else ""),
         m[keys[0]] < m[keys[1]] <= m[keys[2]] if have(*keys) else None))
+    if not corridor:
+        out = []  # no CorridorMaze run: its trends would all read "not measured"
     for env in ("corridor", "stack"):
         kl = {p: stats(prior_values(stage1, env, p, "kl")) for p in TABLE4}
         h = {p: stats(prior_values(stage1, env, p, "mask_entropy_log10")) for p in TABLE4}
@@ -213,6 +243,10 @@ def trends(stage2, stage1):
                 f"{h['apes-h1'][0]:.2f}) at a lower distillation loss ({kl['apes'][0]:.2f} vs "
                 f"{kl['apes-h1'][0]:.2f})",
                 h["apes"][0] < h["apes-h1"][0] and kl["apes"][0] < kl["apes-h1"][0]))
+    if any(k[0] == "stack" for k in stage2):
+        out += stack_trends(stage2)
+    if not corridor:
+        return out
     g = {k: gain(stage2, "corridor", "sparse-2", k) for k in ("apes-h20", "apes-h1", "apes-s")}
     out.append(check(
         "Table 5 on sparse-2: a prior that sees more gains more from a pretrained pi^H "
@@ -412,8 +446,10 @@ def main():
     lines += ["## Trends", ""] + trends(stage2, stage1) + [""]
     if stage2:
         lines += ["## Table 2: transfer results", ""] + return_table(stage2, TABLE2, PAPER_T2, tasks)
-        lines += ["", "## Table 3: hierarchy ablation", ""]
-        lines += return_table(stage2, TABLE3, PAPER_T2, [t for t in tasks if t[0] == "corridor"])
+        corridor_tasks = [t for t in tasks if t[0] == "corridor"]
+        if corridor_tasks:
+            lines += ["", "## Table 3: hierarchy ablation", ""]
+            lines += return_table(stage2, TABLE3, PAPER_T2, corridor_tasks)
         if any(v.endswith("+pretrained") for _, _, v in stage2):
             lines += ["", "## Table 5: covariate shift (gain of a pretrained pi^H over a random one;"
                       " seeds with both runs)", ""] + table5(stage2, tasks)
