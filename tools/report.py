@@ -238,11 +238,15 @@ def trends(stage2, stage1):
                              f"{NAMES[p]} {kl[p][0]:.2f}" for p in order) + ")" if ok is not None
                              else ""), ok))
         if h["apes"] and h["apes-h1"] and kl["apes"] and kl["apes-h1"]:
+            # The paper's relation in this env: APES below H1's distillation loss, and its mask
+            # entropy below H1's on CorridorMaze (0.26 vs 0.78) but above on Stack (1.20 vs 0.95).
+            (ph, pk), (qh, qk) = PAPER_T4["apes"][env], PAPER_T4["apes-h1"][env]
+            rel = "less" if ph < qh else "more"
             out.append(check(
-                f"{env}, Table 4: APES attends to less than APES-H1 (H(m) {h['apes'][0]:.2f} vs "
-                f"{h['apes-h1'][0]:.2f}) at a lower distillation loss ({kl['apes'][0]:.2f} vs "
-                f"{kl['apes-h1'][0]:.2f})",
-                h["apes"][0] < h["apes-h1"][0] and kl["apes"][0] < kl["apes-h1"][0]))
+                f"{env}, Table 4: APES attends to {rel} than APES-H1 (H(m) {h['apes'][0]:.2f} vs "
+                f"{h['apes-h1'][0]:.2f}; paper {ph:.2f} vs {qh:.2f}) at a lower distillation loss "
+                f"({kl['apes'][0]:.2f} vs {kl['apes-h1'][0]:.2f}; paper {pk:.2f} vs {qk:.2f})",
+                (h["apes"][0] < h["apes-h1"][0]) == (ph < qh) and kl["apes"][0] < kl["apes-h1"][0]))
     if any(k[0] == "stack" for k in stage2):
         out += stack_trends(stage2)
     if not corridor:
