@@ -35,12 +35,12 @@ void check_collection(const char* task) {
       ++steps;
     });
   }
-  INFO(M::name << " on " << task << ": " << steps << " steps; " << after[0]
-               << " allocation(s) up to the first step's end, "
-               << (steps > 0 ? after[steps - 1] : 0) << " in the whole episode");
   REQUIRE(steps == static_cast<std::size_t>(t.env_steps() - before));
   REQUIRE(steps >= 3);
-  REQUIRE(steps <= after.size());
+  REQUIRE(steps <= after.size());  // before reading after[steps - 1] below
+  INFO(M::name << " on " << task << ": " << steps << " steps; " << after[0]
+               << " allocation(s) up to the first step's end, " << after[steps - 1]
+               << " in the whole episode");
   long between = 0;  // allocations in steps 2 .. n-1
   for (std::size_t k = 1; k + 1 < steps; ++k) between += after[k] - after[k - 1];
   CHECK(between == 0);
