@@ -44,8 +44,9 @@ struct StackConfig {
   double tube_inner_half = 0.04;  // m, inner half-width of the tube around the pad
   double tube_height = 0.20;      // m, as tall as the full stack of four blocks
   // The expert (stack_env.hpp). The paper's noise std 0.2 made the expert fail here (1 cm of
-  // random TCP motion per step); 0.1 and a 12 mm release tolerance were measured (docs/stack.md:
-  // 10 mm cost too many steps chasing the noise once the path check kept blocks off the rim).
+  // random TCP motion per step); 0.07 is the largest std measured that meets issue 6's success
+  // targets, and 12 mm the release tolerance (docs/stack.md: 10 mm cost too many steps chasing
+  // the noise once the path check kept blocks off the rim).
   double expert_noise = 0.07;         // std of the Gaussian action noise (motion dims only)
   double over_pad_tolerance = 0.012;  // m: release when the block's xy is this close to the pad
 };
