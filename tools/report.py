@@ -155,15 +155,21 @@ def check(text, ok):
     return f"- {'**holds**' if ok else '**does not hold**'}: {text}"
 
 
+def trend(text, m, keys, ok, name=lambda k: NAMES[k]):
+    """A trend line: ok(m) when every key has a value in m (with those values in brackets),
+    "not measured" otherwise."""
+    have = all(m.get(k) is not None for k in keys)
+    detail = " (" + ", ".join(f"{name(k)} {m[k]:.2f}" for k in keys) + ")" if have else ""
+    return check(text + detail, ok(m) if have else None)
+
+
 def stack_trends(stage2):
     """Issue 6's reading of the paper's Stack column of Table 2 (blocks-4)."""
     t = "blocks-4"
     m = {k: mean_of(stage2, "stack", t, k) for k in TABLE2}
 
     def line(text, keys, ok):
-        have = all(m[k] is not None for k in keys)
-        detail = " (" + ", ".join(f"{NAMES[k]} {m[k]:.2f}" for k in keys) + ")" if have else ""
-        return check(text + detail, ok(m) if have else None)
+        return trend(text, m, keys, ok)
 
     abl = ["apes-h20", "apes-h10", "apes-h1", "apes-s", "apes-no-prior"]
     present = [k for k in abl if m[k] is not None]  # H10 is not among issue 6's methods
@@ -182,49 +188,43 @@ def stack_trends(stage2):
     ]
 
 
-def trends(stage2, stage1):
+def corridor_trends(stage2):
+    """Issue 5's trends on CorridorMaze (Tables 2 and 3)."""
     out = []
     c = "corridor"
-    corridor = any(k[0] == c for k in stage2) or c in stage1
     m = {(t, k): mean_of(stage2, c, t, k) for t in ("sparse-2", "semi-sparse-4")
          for k in TABLE2 + TABLE3}
 
-    def have(*keys):
-        return all(m.get(k) is not None for k in keys)
-
-    def fmt(t, k):
-        return f"{NAMES[k]} {m[(t, k)]:.2f}"
+    def line(text, keys, ok):
+        return trend(text, m, keys, ok, name=lambda k: NAMES[k[1]])
 
     for t, target in (("sparse-2", 0.85), ("semi-sparse-4", 6.5)):
         k = (t, "apes")
+        have = m[k] is not None
         out.append(check(f"APES ≥ {target} on {t} (issue 5's target; paper "
-                         f"{PAPER_T2['apes'][t][0]:.2f})" + (f": {m[k]:.2f}" if have(k) else ""),
-                         m[k] >= target if have(k) else None))
+                         f"{PAPER_T2['apes'][t][0]:.2f})" + (f": {m[k]:.2f}" if have else ""),
+                         m[k] >= target if have else None))
     for t in ("sparse-2", "semi-sparse-4"):
         abl = ["apes-h20", "apes-h10", "apes-h1", "apes-s", "apes-no-prior"]
-        keys = [(t, k) for k in ["apes"] + abl]
-        ok = all(m[(t, "apes")] >= m[(t, k)] for k in abl) if have(*keys) else None
-        detail = ", ".join(fmt(t, k) for k in ["apes"] + abl) if have(*keys) else ""
-        out.append(check(f"APES ≥ every ablation on {t}" + (f" ({detail})" if detail else ""), ok))
+        out.append(line(f"APES ≥ every ablation on {t}", [(t, k) for k in ["apes"] + abl],
+                        lambda m, t=t: all(m[(t, "apes")] >= m[(t, k)] for k in abl)))
     t = "sparse-2"
     keys = [(t, k) for k in ("apes-h1", "apes-h10", "apes-h20", "apes-s")]
-    out.append(check(
-        "APES-H1 above APES-H10, APES-H20 and APES-S on sparse-2" +
-        (" (" + ", ".join(fmt(t, k[1]) for k in keys) + ")" if have(*keys) else ""),
-        all(m[keys[0]] > m[k] for k in keys[1:]) if have(*keys) else None))
-    keys = [(t, k) for k in ("apes-no-prior", "hier-rec-sac", "rec-sac")]
-    out.append(check(
-        "APES-no_prior, Hier-RecSAC and RecSAC near 0 (< 0.1) on sparse-2" +
-        (" (" + ", ".join(fmt(t, k[1]) for k in keys) + ")" if have(*keys) else ""),
-        all(m[k] < 0.1 for k in keys) if have(*keys) else None))
+    out.append(line("APES-H1 above APES-H10, APES-H20 and APES-S on sparse-2", keys,
+                    lambda m: all(m[keys[0]] > m[k] for k in keys[1:])))
+    keys2 = [(t, k) for k in ("apes-no-prior", "hier-rec-sac", "rec-sac")]
+    out.append(line("APES-no_prior, Hier-RecSAC and RecSAC near 0 (< 0.1) on sparse-2", keys2,
+                    lambda m: all(m[k] < 0.1 for k in keys2)))
     t = "semi-sparse-4"
-    keys = [(t, k) for k in ("apes-h1-flat", "apes-h1-kl-a", "apes-h1")]
-    out.append(check(
-        "APES-H1-flat < APES-H1-KL-a ≤ APES-H1 on semi-sparse-4 (Table 3)" +
-        (" (" + ", ".join(fmt(t, k[1]) for k in keys) + ")" if have(*keys) else ""),
-        m[keys[0]] < m[keys[1]] <= m[keys[2]] if have(*keys) else None))
-    if not corridor:
-        out = []  # no CorridorMaze run: its trends would all read "not measured"
+    keys3 = [(t, k) for k in ("apes-h1-flat", "apes-h1-kl-a", "apes-h1")]
+    out.append(line("APES-H1-flat < APES-H1-KL-a ≤ APES-H1 on semi-sparse-4 (Table 3)", keys3,
+                    lambda m: m[keys3[0]] < m[keys3[1]] <= m[keys3[2]]))
+    return out
+
+
+def trends(stage2, stage1):
+    corridor = any(k[0] == "corridor" for k in stage2) or "corridor" in stage1
+    out = corridor_trends(stage2) if corridor else []
     for env in ("corridor", "stack"):
         kl = {p: stats(prior_values(stage1, env, p, "kl")) for p in TABLE4}
         h = {p: stats(prior_values(stage1, env, p, "mask_entropy_log10")) for p in TABLE4}
