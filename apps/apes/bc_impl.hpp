@@ -17,6 +17,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
+#include <utility>
 
 #include "apes/algo.hpp"
 #include "apes/core.hpp"
@@ -26,6 +27,7 @@
 #include "apes/io/stage1_config.hpp"
 #include "apes/methods.hpp"
 #include "command.hpp"
+#include "environments.hpp"
 #include "resume.hpp"
 #include "stages.hpp"
 
@@ -152,6 +154,8 @@ int run_bc_on(const BcOptions& o) {
   result["env"] = o.env;
   result["preset"] = cfg.preset;
   result["seed"] = cfg.seed;
+  if (nlohmann::json settings = env_settings<E>(); !settings.is_null())
+    result["env_settings"] = std::move(settings);
   nlohmann::json priors = nlohmann::json::object();
   for (const auto& p : r.priors)
     priors[p.name] = {{"kl", p.kl},

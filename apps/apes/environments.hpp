@@ -8,6 +8,7 @@
 #pragma once
 
 #include <array>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -75,6 +76,15 @@ decltype(auto) with_environment(std::string_view name, F&& f) {
 /// "source-0-1"). Off by default; the Stack domain turns it on (stack_cli.hpp).
 template <class E>
 inline constexpr bool kNamedSourceTasks = false;
+
+/// The settings of environment E that its default construction fixes and that change what a
+/// stage-1 run learns from (the Stack expert's action noise, ...): `apes bc` writes them to
+/// result.json as "env_settings". Nothing (null, no key) by default; the Stack domain's are in
+/// stack_cli.hpp.
+template <class E>
+inline nlohmann::json env_settings() {
+  return nullptr;
+}
 
 /// The task names environment E accepts; the first is the default.
 template <Environment E>

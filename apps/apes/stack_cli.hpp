@@ -14,6 +14,22 @@ namespace apes::cli {
 template <>
 inline constexpr bool kNamedSourceTasks<stack::Stack> = true;
 
+/// The Stack domain's settings a stage-1 result records: the expert's noise and release tolerance
+/// (which make the demonstrations) and the physics that decides whether its grasps hold.
+template <>
+inline nlohmann::json env_settings<stack::Stack>() {
+  const stack::StackConfig c{};
+  return {{"expert_noise", c.expert_noise},
+          {"over_pad_tolerance", c.over_pad_tolerance},
+          {"friction", c.friction},
+          {"finger_force", c.finger_force},
+          {"finger_speed", c.finger_speed},
+          {"substeps", c.substeps},
+          {"substep_dt", c.substep_dt},
+          {"solver_iterations", c.solver_iterations},
+          {"block_masses", stack::kBlockMass}};
+}
+
 /// Checks that environments.hpp's lists (used in --help and by `apes sweep`, which must not
 /// include Bullet) name the Stack domain's source and transfer tasks.
 inline void check_stack_task_names() {

@@ -56,6 +56,10 @@ TEST_CASE("apes bc --env stack writes a stage-1 run of depth 5 with every prior"
   }
   CHECK(r.at("expert_return_mean").get<double>() > 1.0);  // the expert stacks the source pairs
   CHECK(r.at("episodes") == 40);
+  // The settings that made the demonstrations, so runs made with another expert noise differ.
+  // (0.07: StackConfig's default, docs/stack.md; this test binary does not link Bullet.)
+  CHECK(r.at("env_settings").at("expert_noise").get<double>() == 0.07);
+  CHECK(r.at("env_settings").at("block_masses").size() == 4);
   const auto cfg = read_json(bc_run() / "config.json");
   CHECK(cfg.at("high_depth") == 5);  // appendix D: pi^H's history depth on Stack
   CHECK(cfg.at("episodes") == 40);
