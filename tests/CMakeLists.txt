@@ -35,3 +35,10 @@ add_test(NAME "consumer: find_package(apes) from an install builds and runs"
     -DWORK=${CMAKE_CURRENT_BINARY_DIR}/consumer-work
     -DGENERATOR=${CMAKE_GENERATOR} -DWITH_STACK=${APES_WITH_STACK}
     -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
+
+# tools/report.py and tools/collect.py on a synthetic sweep folder (tests/tools/test_report.py), with
+# Debian's interpreter, which has python3-matplotlib for the figures (scripts/test.sh installs it).
+if(EXISTS /usr/bin/python3)
+  add_test(NAME "tools: report.py and collect.py on a synthetic sweep"
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/test_report.py)
+endif()

@@ -74,8 +74,10 @@ def variant_of(path, r):
 
 
 def load(dirs):
-    """stage1: {env: {seed: result}}, stage2: {(env, task, variant): {seed: result}}."""
-    stage1, stage2, sources = {}, {}, {}
+    """stage1: {env: {seed: result}}, stage2: {(env, task, variant): {seed: result}}, and the
+    presets of every run read (repeats included, so runs of another preset are never mistaken
+    for repeats and dropped unseen)."""
+    stage1, stage2, sources, presets = {}, {}, {}, set()
     for d in dirs:
         files = sorted(glob.glob(os.path.join(d, "**", "*.json"), recursive=True))
         for f in files:
@@ -98,6 +100,7 @@ def load(dirs):
                 key, table = (r.get("env", "corridor"), r["task"], variant_of(f, r)), stage2
             else:
                 continue
+            presets.add(r.get("preset", "?"))
             seeds = table.setdefault(key, {})
             if r["seed"] in seeds:
                 print(f"report: {f} repeats {key} seed {r['seed']} of {sources[(key, r['seed'])]};"
@@ -105,7 +108,7 @@ def load(dirs):
                 continue
             seeds[r["seed"]] = r
             sources[(key, r["seed"])] = f
-    return stage1, stage2
+    return stage1, stage2, sorted(presets)
 
 
 def stats(values):
@@ -432,11 +435,9 @@ def main():
     for d in a.dirs:
         if not os.path.isdir(d):
             sys.exit(f"report: error: {d}: no such folder")
-    stage1, stage2 = load(a.dirs)
+    stage1, stage2, presets = load(a.dirs)
     if not stage1 and not stage2:
         sys.exit(f"report: error: no result.json of apes bc or apes transfer under {a.dirs}")
-    presets = sorted({r.get("preset", "?") for runs in list(stage1.values()) +
-                      list(stage2.values()) for r in runs.values()})
     if len(presets) > 1:
         sys.exit(f"report: error: the folders hold runs of several presets ({', '.join(presets)});"
                  " report one preset at a time")

@@ -1,0 +1,257 @@
+#!/usr/bin/env python3
+"""tools/report.py and tools/collect.py on a synthetic sweep folder whose every number is known.
+
+Run by ctest (tests/CMakeLists.txt) with Debian's /usr/bin/python3; the figures need
+python3-matplotlib (scripts/test.sh installs it). The folder mimics `apes sweep --out`: stage-1
+runs under bc/corridor/seed-S/, stage-2 runs under corridor/TASK/METHOD[+pretrained]/seed-S/,
+with checkpoints and training state that collect.py must leave behind.
+"""
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import unittest
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.normpath(os.path.join(HERE, "..", ".."))
+REPORT = os.path.join(ROOT, "tools", "report.py")
+COLLECT = os.path.join(ROOT, "tools", "collect.py")
+# A real stage-1 attention.json (140 input dimensions), so the attention map is drawn from the
+# format `apes bc` writes.
+ATTENTION = os.path.join(ROOT, "results", "sweep-corridor-quick", "bc", "corridor", "seed-0",
+                         "attention.json")
+SEEDS = (0, 1, 2)
+
+# Per method and task, one return per seed. APES meets issue 5's sparse-2 target (mean 0.90),
+# misses semi-sparse-4's (6.00 < 6.5); H1 is above H10, H20 and S on sparse-2; the no-prior
+# methods are near 0 except Hier-RecSAC at 0.15; Table 3's order holds.
+RETURNS = {
+    ("sparse-2", "apes"): (0.8, 1.0, 0.9),
+    ("sparse-2", "apes-h20"): (0.1, 0.2, 0.3),
+    ("sparse-2", "apes-h10"): (0.2, 0.3, 0.4),
+    ("sparse-2", "apes-h1"): (0.7, 0.8, 0.9),
+    ("sparse-2", "apes-s"): (0.0, 0.0, 0.0),
+    ("sparse-2", "apes-no-prior"): (0.0, 0.0, 0.0),
+    ("sparse-2", "hier-rec-sac"): (0.15, 0.15, 0.15),
+    ("sparse-2", "rec-sac"): (0.0, 0.0, 0.0),
+    ("semi-sparse-4", "apes"): (6.0, 6.0, 6.0),
+    ("semi-sparse-4", "apes-h20"): (3.0, 4.0, 5.0),
+    ("semi-sparse-4", "apes-h1"): (5.0, 5.5, 6.0),
+    ("semi-sparse-4", "apes-h1-kl-a"): (4.0, 5.0, 6.0),
+    ("semi-sparse-4", "apes-h1-flat"): (1.0, 2.0, 3.0),
+    # Table 5: the gain of a pretrained pi^H on sparse-2 is +0.3 (H20), +0.1 (H1), 0 (S).
+    ("sparse-2", "apes-h20+pretrained"): (0.4, 0.5, 0.6),
+    ("sparse-2", "apes-h1+pretrained"): (0.8, 0.9, 1.0),
+    ("sparse-2", "apes-s+pretrained"): (0.0, 0.0, 0.0),
+}
+# Stage 1 per prior: (KL, mask entropy log10), the same on every seed but APES's KL.
+PRIORS = {"apes": (None, 1.2), "apes-h20": (0.1, 2.1), "apes-h10": (0.15, 1.8),
+          "apes-h1": (0.3, 0.8), "apes-s": (0.7, 0.7)}
+APES_KL = (0.10, 0.20, 0.15)
+
+
+def write(path, obj):
+    os.makedirs(os.path.dirname(path), exist_ok=True)
+    with open(path, "w") as f:
+        json.dump(obj, f)
+
+
+def make_sweep(d, preset="quick"):
+    for i, s in enumerate(SEEDS):
+        run = os.path.join(d, "bc", "corridor", f"seed-{s}")
+        priors = {p: {"kl": APES_KL[i] if kl is None else kl, "kl_level": "z",
+                      "mask_entropy_log10": h} for p, (kl, h) in PRIORS.items()}
+        write(os.path.join(run, "result.json"),
+              {"env": "corridor", "preset": preset, "seed": s, "priors": priors,
+               "updates": 100, "train_seconds": 10.0 + s})
+        write(os.path.join(run, "config.json"), {"seed": s})
+        shutil.copyfile(ATTENTION, os.path.join(run, "attention.json"))
+        os.makedirs(os.path.join(run, "checkpoint"))
+        with open(os.path.join(run, "checkpoint", "pi_l.params"), "wb") as f:
+            f.write(b"\0" * 64)
+    for (task, variant), values in RETURNS.items():
+        method = variant.split("+")[0]
+        for s, v in zip(SEEDS, values):
+            run = os.path.join(d, "corridor", task, variant, f"seed-{s}")
+            write(os.path.join(run, "result.json"),
+                  {"env": "corridor", "task": task, "method": method, "seed": s,
+                   "preset": preset, "pretrained_high_level": variant.endswith("+pretrained"),
+                   "return_mean": v, "env_steps": 1000, "wall_seconds": 5.0,
+                   "curve": [[500, v / 2], [1000, v]]})
+            write(os.path.join(run, "run.json"), {"seed": s})
+            os.makedirs(os.path.join(run, "state"))
+            write(os.path.join(run, "state", "manifest.json"), {"seed": s})
+    write(os.path.join(d, "sweep-demo.json"), {"runs": []})
+    write(os.path.join(d, "spec-demo.json"), {"name": "demo"})
+    # A run still in progress: no result.json yet, only its config.
+    write(os.path.join(d, "corridor", "sparse-2", "apes-h10", "seed-3", "run.json"), {"seed": 3})
+
+
+def run(script, *args):
+    return subprocess.run([sys.executable, script, *args], capture_output=True, text=True)
+
+
+class ReportTest(unittest.TestCase):
+    def setUp(self):
+        self.tmp = tempfile.mkdtemp(prefix="apes-test-report-")
+        self.sweep = os.path.join(self.tmp, "sweep")
+        make_sweep(self.sweep)
+
+    def tearDown(self):
+        shutil.rmtree(self.tmp)
+
+    def report(self, *dirs, prefix="t-"):
+        out = os.path.join(self.tmp, "report.md")
+        r = run(REPORT, *dirs, "--out", out, "--plots", os.path.join(self.tmp, "plots"),
+                "--prefix", prefix, "--title", "Synthetic")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        with open(out) as f:
+            return f.read(), r.stderr
+
+    def row(self, text, heading, name):
+        """The cells of the row named `name` in the table under `heading`."""
+        section = text.split(heading, 1)[1].split("\n## ", 1)[0]
+        for line in section.splitlines():
+            cells = [c.strip() for c in line.strip().strip("|").split("|")]
+            if cells and cells[0] == name:
+                return cells[1:]
+        self.fail(f"no row {name} under {heading}")
+
+    def test_tables_hold_the_mean_and_std_over_seeds_beside_the_paper(self):
+        text, _ = self.report(self.sweep)
+        self.assertIn("from 3 stage-1 and 48 stage-2 runs (preset: quick)", text)
+        # APES on sparse-2: mean 0.90, population std 0.0816, paper 0.92 -> diff -0.02.
+        apes = self.row(text, "## Table 2", "APES")
+        self.assertEqual(apes[:3], ["0.90 ± 0.08 (3)", "0.92 ± 0.04", "-0.02"])
+        self.assertEqual(apes[3:], ["6.00 ± 0.00 (3)", "7.03 ± 0.06", "-1.03"])
+        # A method run on one task only: a dash on the other.
+        self.assertEqual(self.row(text, "## Table 2", "APES-H10")[3], "—")
+        flat = self.row(text, "## Table 3", "APES-H1-flat")
+        self.assertEqual(flat[3:], ["2.00 ± 0.82 (3)", "4.42 ± 0.41", "-2.42"])
+        # Table 5: pretrained minus default per seed.
+        self.assertEqual(self.row(text, "## Table 5", "APES-H20")[:3],
+                         ["0.30 ± 0.00 (3)", "0.28 ± 0.03", "+0.02"])
+        self.assertEqual(self.row(text, "## Table 5", "APES-H1")[0], "0.10 ± 0.00 (3)")
+        # Table 4: APES's KL over seeds 0.10, 0.20, 0.15.
+        self.assertEqual(self.row(text, "## Table 4", "APES"),
+                         ["1.20 ± 0.00 (3)", "0.26", "0.15 ± 0.04 (3)", "0.16"])
+        self.assertEqual(self.row(text, "## Cost per run", "stage 1, corridor"),
+                         ["3", "100 updates", "11"])
+
+    def test_each_trend_is_judged_from_the_numbers(self):
+        text, _ = self.report(self.sweep)
+        lines = [l for l in text.split("## Trends", 1)[1].split("\n## ", 1)[0].splitlines() if l]
+
+        def verdict(start):
+            hits = [l for l in lines if start in l]
+            self.assertEqual(len(hits), 1, f"{start!r} in {lines}")
+            return hits[0].split(":", 1)[0]
+
+        self.assertEqual(verdict("APES ≥ 0.85 on sparse-2"), "- **holds**")
+        self.assertEqual(verdict("APES ≥ 6.5 on semi-sparse-4"), "- **does not hold**")
+        self.assertEqual(verdict("APES ≥ every ablation on sparse-2"), "- **holds**")
+        # semi-sparse-4 lacks H10, S and no-prior runs: not measured, not a verdict.
+        self.assertEqual(verdict("APES ≥ every ablation on semi-sparse-4"), "- not measured")
+        self.assertEqual(verdict("APES-H1 above APES-H10, APES-H20 and APES-S"), "- **holds**")
+        self.assertEqual(verdict("APES-no_prior, Hier-RecSAC and RecSAC near 0"),
+                         "- **does not hold**")  # Hier-RecSAC 0.15
+        self.assertEqual(verdict("APES-H1-flat < APES-H1-KL-a ≤ APES-H1"), "- **holds**")
+        # S 0.7 ≥ H1 0.3 ≥ H10 0.15 ≥ H20 0.1.
+        self.assertEqual(verdict("the distillation loss falls as the prior sees more"),
+                         "- **holds**")
+        # APES's mask entropy 1.2 is above H1's 0.8 (the paper's CorridorMaze: below).
+        self.assertEqual(verdict("APES attends to less than APES-H1"), "- **does not hold**")
+        self.assertEqual(verdict("Table 5 on sparse-2"), "- **holds**")
+
+    def test_figures_are_drawn_and_linked(self):
+        text, _ = self.report(self.sweep)
+        plots = os.path.join(self.tmp, "plots")
+        for name in ("t-curves-corridor-sparse-2.png", "t-curves-corridor-semi-sparse-4.png",
+                     "t-figure4.png", "t-attention-corridor.png"):
+            path = os.path.join(plots, name)
+            self.assertTrue(os.path.isfile(path), name)
+            with open(path, "rb") as f:
+                self.assertEqual(f.read(8), b"\x89PNG\r\n\x1a\n", name)
+            self.assertGreater(os.path.getsize(path), 5000, name)
+            self.assertIn(f"](plots/{name})", text)
+
+    def test_bad_input_names_the_problem_and_exits_non_zero(self):
+        r = run(REPORT, os.path.join(self.tmp, "missing"), "--out", os.path.join(self.tmp, "r.md"))
+        self.assertNotEqual(r.returncode, 0)
+        self.assertIn("missing: no such folder", r.stderr)
+        empty = os.path.join(self.tmp, "empty")
+        os.makedirs(empty)
+        r = run(REPORT, empty, "--out", os.path.join(self.tmp, "r.md"))
+        self.assertNotEqual(r.returncode, 0)
+        self.assertIn("no result.json", r.stderr)
+        other = os.path.join(self.tmp, "paper")
+        make_sweep(other, preset="paper")
+        r = run(REPORT, self.sweep, other, "--out", os.path.join(self.tmp, "r.md"))
+        self.assertNotEqual(r.returncode, 0)
+        self.assertIn("several presets (paper, quick)", r.stderr)
+        self.assertFalse(os.path.exists(os.path.join(self.tmp, "r.md")))
+
+    def test_a_truncated_result_is_skipped_with_a_message_and_the_rest_counts(self):
+        path = os.path.join(self.sweep, "corridor", "sparse-2", "apes", "seed-2", "result.json")
+        with open(path) as f:
+            whole = f.read()
+        with open(path, "w") as f:
+            f.write(whole[: len(whole) // 2])
+        text, err = self.report(self.sweep)
+        self.assertIn("report: skipping", err)
+        self.assertIn("seed-2/result.json", err)
+        self.assertEqual(self.row(text, "## Table 2", "APES")[0], "0.90 ± 0.10 (2)")
+
+    def test_a_run_in_two_folders_counts_once(self):
+        copy = os.path.join(self.tmp, "copy")
+        shutil.copytree(self.sweep, copy)
+        text, err = self.report(self.sweep, copy)
+        self.assertIn("the first counts", err)
+        self.assertEqual(self.row(text, "## Table 2", "APES")[0], "0.90 ± 0.08 (3)")
+
+    def test_the_fitted_curve_is_exact_on_a_parabola(self):
+        sys.path.insert(0, os.path.dirname(REPORT))
+        try:
+            import report
+        finally:
+            sys.path.pop(0)
+        a, b, c = report.polyfit2([0.0, 1.0, 2.0, 3.0], [1.0, 2.0, 7.0, 16.0])  # 2x^2 - x + 1
+        self.assertAlmostEqual(a, 2.0, places=9)
+        self.assertAlmostEqual(b, -1.0, places=9)
+        self.assertAlmostEqual(c, 1.0, places=9)
+
+
+class CollectTest(unittest.TestCase):
+    def test_copies_finished_runs_small_files_only_and_reports_the_same(self):
+        tmp = tempfile.mkdtemp(prefix="apes-test-collect-")
+        try:
+            sweep, results = os.path.join(tmp, "sweep"), os.path.join(tmp, "results")
+            make_sweep(sweep)
+            r = run(COLLECT, sweep, results)
+            self.assertEqual(r.returncode, 0, r.stderr)
+            self.assertIn("collect: 51 finished runs", r.stdout)
+            kept = sorted(os.path.relpath(os.path.join(p, f), results)
+                          for p, _, fs in os.walk(results) for f in fs)
+            self.assertIn("sweep-demo.json", kept)
+            self.assertIn("bc/corridor/seed-0/attention.json", kept)
+            self.assertFalse([k for k in kept if "checkpoint" in k or "/state/" in k], kept)
+            self.assertFalse([k for k in kept if "seed-3" in k], "unfinished run collected")
+            outs = []
+            for d in (sweep, results):
+                out = os.path.join(tmp, os.path.basename(d) + ".md")
+                r = run(REPORT, d, "--out", out, "--plots", os.path.join(tmp, "p"))
+                self.assertEqual(r.returncode, 0, r.stderr)
+                with open(out) as f:
+                    outs.append(f.read().split("\n", 3)[3])  # past the command line
+            self.assertEqual(outs[0], outs[1])
+            r = run(COLLECT, os.path.join(tmp, "nope"), results)
+            self.assertNotEqual(r.returncode, 0)
+            self.assertIn("nope: no such folder", r.stderr)
+        finally:
+            shutil.rmtree(tmp)
+
+
+if __name__ == "__main__":
+    unittest.main(verbosity=2)
