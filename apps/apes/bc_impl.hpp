@@ -17,7 +17,6 @@
 #include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
-#include <utility>
 
 #include "apes/algo.hpp"
 #include "apes/core.hpp"
@@ -100,8 +99,19 @@ int run_bc_on(const BcOptions& o) {
   // The trainer is built from the command's config either way (same initial weights); a resumed
   // run then replaces its whole state with the saved one.
   auto trainer = std::make_unique<Trainer>(cfg);
+  // E's own settings (the Stack expert's noise, ...): DIR/env.json, checked like config.json.
+  const nlohmann::json settings = env_settings<E>();
   if (o.resume) {
     check_same(out, "config.json", io::to_json(cfg));
+    if (!settings.is_null()) {
+      if (std::filesystem::exists(out / "env.json"))
+        check_same(out, "env.json", settings);
+      else
+        std::fprintf(stderr,
+                     "--resume: %s has no env.json (made before apes recorded it); the "
+                     "environment's settings are not checked\n",
+                     out.string().c_str());
+    }
     if (finished(out, "bc")) return 0;
     const io::Checkpoint state = open_state(out, state_kind);
     try {
@@ -116,6 +126,7 @@ int run_bc_on(const BcOptions& o) {
   } else {
     start_fresh(out);
     io::save_config(out / "config.json", cfg);
+    if (!settings.is_null()) io::write_json(out / "env.json", settings);
   }
 
   const std::int64_t total = cfg.total_updates();
@@ -154,8 +165,7 @@ int run_bc_on(const BcOptions& o) {
   result["env"] = o.env;
   result["preset"] = cfg.preset;
   result["seed"] = cfg.seed;
-  if (nlohmann::json settings = env_settings<E>(); !settings.is_null())
-    result["env_settings"] = std::move(settings);
+  if (!settings.is_null()) result["env_settings"] = settings;
   nlohmann::json priors = nlohmann::json::object();
   for (const auto& p : r.priors)
     priors[p.name] = {{"kl", p.kl},

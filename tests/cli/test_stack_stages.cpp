@@ -60,6 +60,7 @@ TEST_CASE("apes bc --env stack writes a stage-1 run of depth 5 with every prior"
   // (0.07: StackConfig's default, docs/stack.md; this test binary does not link Bullet.)
   CHECK(r.at("env_settings").at("expert_noise").get<double>() == 0.07);
   CHECK(r.at("env_settings").at("block_masses").size() == 4);
+  CHECK(read_json(bc_run() / "env.json") == r.at("env_settings"));
   const auto cfg = read_json(bc_run() / "config.json");
   CHECK(cfg.at("high_depth") == 5);  // appendix D: pi^H's history depth on Stack
   CHECK(cfg.at("episodes") == 40);
@@ -114,6 +115,30 @@ TEST_CASE("apes transfer --env stack gives a bit-identical result.json for a see
   CHECK(metrics_without_seconds(a / "metrics.csv") == metrics_without_seconds(b / "metrics.csv"));
   CHECK(metrics_without_seconds(a / "metrics.csv") != metrics_without_seconds(c / "metrics.csv"));
   for (const auto& d : {a, b, c}) fs::remove_all(d);
+}
+
+TEST_CASE("apes bc --env stack --resume refuses a run made with other environment settings") {
+  const auto copy = scratch("bc-other-noise");
+  fs::copy(bc_run(), copy, fs::copy_options::recursive);
+  const auto before = file_bytes(copy / "result.json");
+  auto env = read_json(copy / "env.json");
+  env["expert_noise"] = 0.1;  // as if the demonstrations had been made with the earlier noise
+  {
+    std::ofstream(copy / "env.json") << env.dump(2) << "\n";
+  }
+  const auto refused = cli(kBc + quoted(copy) + " --resume");
+  INFO(refused.out);
+  CHECK(refused.code == 2);
+  CHECK(has(refused.out, "env.json differs from this command's at key 'expert_noise'"));
+  CHECK(file_bytes(copy / "result.json") == before);  // the finished run is left as it was
+  // A run made before env.json existed: accepted, with a note.
+  fs::remove(copy / "env.json");
+  const auto old = cli(kBc + quoted(copy) + " --resume");
+  INFO(old.out);
+  CHECK(old.code == 0);
+  CHECK(has(old.out, "has no env.json"));
+  CHECK(file_bytes(copy / "result.json") == before);
+  fs::remove_all(copy);
 }
 
 TEST_CASE("interrupted stack runs resumed with --resume end as uninterrupted ones") {
