@@ -79,8 +79,8 @@ inline constexpr bool kNamedSourceTasks = false;
 
 /// The settings of environment E that its default construction fixes and that change what a
 /// stage-1 run learns from (the Stack expert's action noise, ...): `apes bc` writes them to
-/// result.json as "env_settings". Nothing (null, no key) by default; the Stack domain's are in
-/// stack_cli.hpp.
+/// DIR/env.json (checked by --resume) and to result.json as "env_settings". Nothing (null: no
+/// file, no key) by default; the Stack domain's are in stack_cli.hpp.
 template <class E>
 inline nlohmann::json env_settings() {
   return nullptr;
