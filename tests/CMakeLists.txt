@@ -1,6 +1,8 @@
 find_package(Catch2 2 REQUIRED)
 include(Catch)
 
+option(APES_UNITY_TESTS "Compile each test layer (tests/<layer>/) as one translation unit" ON)
+
 # One Catch2 main, compiled once.
 add_library(apes_catch_main STATIC catch_main.cpp)
 target_link_libraries(apes_catch_main PUBLIC Catch2::Catch2 apes::apes apes_build_flags)
@@ -22,6 +24,10 @@ foreach(dir ${apes_test_dirs})
   endif()
   add_executable(apes_test_${layer} ${sources})
   target_link_libraries(apes_test_${layer} PRIVATE apes_catch_main)
+  # One translation unit per layer (APES_UNITY_TESTS): the layer's files instantiate the same
+  # templates (Eigen's kernels, the tape, the trainers), which a unity build compiles once.
+  set_target_properties(apes_test_${layer} PROPERTIES UNITY_BUILD ${APES_UNITY_TESTS}
+                        UNITY_BUILD_BATCH_SIZE 0)
   if(EXISTS ${dir}/extra.cmake)
     include(${dir}/extra.cmake)  # a layer's own needs (libraries, definitions)
   endif()

@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "apes/dist.hpp"
+#include "randn.hpp"
 
 using apes::Index;
 using apes::Matrix;
@@ -13,11 +14,7 @@ using apes::Tanh;
 namespace ad = apes::ad;
 
 namespace {
-Matrix<double> randn(Index r, Index c, Rng& rng, double scale = 1.0) {
-  Matrix<double> m(r, c);
-  for (Index i = 0; i < m.size(); ++i) m.data()[i] = scale * rng.normal();
-  return m;
-}
+using apes::test::randn;
 Matrix<double> pack(const std::vector<Matrix<double>>& parts) {
   Matrix<double> out(parts[0].rows(), parts[0].cols() * static_cast<Index>(parts.size()));
   for (std::size_t z = 0; z < parts.size(); ++z)

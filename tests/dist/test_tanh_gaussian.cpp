@@ -5,6 +5,7 @@
 #include <vector>
 
 #include "apes/dist.hpp"
+#include "randn.hpp"
 
 using apes::Index;
 using apes::Matrix;
@@ -13,11 +14,7 @@ using apes::Tanh;
 namespace ad = apes::ad;
 
 namespace {
-Matrix<double> randn(Index r, Index c, Rng& rng, double scale = 1.0) {
-  Matrix<double> m(r, c);
-  for (Index i = 0; i < m.size(); ++i) m.data()[i] = scale * rng.normal();
-  return m;
-}
+using apes::test::randn;
 Matrix<double> scalar(double x) { return Matrix<double>::Constant(1, 1, x); }
 // The textbook density of a = tanh(u): N(u; mu, sigma) / (1 - tanh(u)^2), one dimension.
 double naive_log_prob(double mu, double log_std, double u) {

@@ -22,6 +22,8 @@ using apes::io::RunDirectory;
 using Catch::Matchers::Contains;
 
 namespace {
+using apes::test::slurp;
+using apes::test::write_text;
 
 const CheckpointKind kStage1{"apes.stage1", 1, "corridor-maze"};
 
@@ -39,18 +41,6 @@ bool same_weights(const apes::nn::Mlp<float>& a, const apes::nn::Mlp<float>& b) 
                     sizeof(float) * static_cast<std::size_t>(pa[i]->value.size())) != 0)
       return false;
   return true;
-}
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
-void write_text(const fs::path& p, const std::string& text) {
-  std::ofstream out(p, std::ios::binary | std::ios::trunc);
-  out << text;
 }
 
 std::string open_error(const fs::path& dir, const CheckpointKind& kind = kStage1) {

@@ -97,6 +97,7 @@ using demo::Config;
 using demo::Prior;
 
 namespace {
+using apes::test::write_text;
 
 // Runs from_json and returns the error message (or "" if it did not throw).
 std::string error_of(const nlohmann::json& j, Config& cfg, std::string_view where = "test.json") {
@@ -115,11 +116,6 @@ std::string override_error(Config& cfg, std::string_view text) {
     return e.what();
   }
   return "";
-}
-
-void write_text(const fs::path& p, const std::string& text) {
-  std::ofstream out(p, std::ios::binary | std::ios::trunc);
-  out << text;
 }
 
 }  // namespace

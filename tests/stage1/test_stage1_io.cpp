@@ -13,6 +13,7 @@
 #include "apes/env/corridor_maze.hpp"
 #include "apes/io/stage1_config.hpp"
 #include "apes/methods.hpp"
+#include "../support/run_cli.hpp"
 
 namespace {
 using E = apes::CorridorMaze<>;
@@ -28,11 +29,6 @@ apes::Stage1Config tiny(std::uint64_t seed) {
   return c;
 }
 
-std::filesystem::path scratch(const std::string& name) {
-  auto p = std::filesystem::temp_directory_path() / ("apes-stage1-test-" + name);
-  std::filesystem::remove_all(p);
-  return p;
-}
 }  // namespace
 
 TEST_CASE("presets hold the paper's values and unknown presets are errors") {
@@ -97,7 +93,7 @@ TEST_CASE("stage 1 is reproducible from its seed") {
 }
 
 TEST_CASE("a stage 1 checkpoint restores the policy and every prior") {
-  const auto dir = scratch("checkpoint");
+  const auto dir = apes::test::scratch("stage1-checkpoint");
   Trainer a(tiny(3));
   a.train();
   const auto ra = a.evaluate();

@@ -9,14 +9,14 @@ using apes::Index;
 using apes::Matrix;
 using apes::algo::retrace_targets;
 using apes::algo::RetraceInputs;
-using M = Matrix<double>;
+using Md = Matrix<double>;
 
 namespace {
 
 // Two episodes in a 3-step batch: row 0 has 3 steps, row 1 has 2 (column 2 is padding holding
 // garbage that must not leak into the targets).
 struct Example {
-  M reward{2, 3}, q{2, 3}, value{2, 4}, log_ratio{2, 3};
+  Md reward{2, 3}, q{2, 3}, value{2, 4}, log_ratio{2, 3};
   std::vector<Index> length{3, 2};
   bool terminated[2] = {false, false};
   Example() {
@@ -34,7 +34,7 @@ struct Example {
 
 TEST_CASE("Retrace targets match a hand-computed episode with truncated importance weights") {
   Example ex;
-  const M y = retrace_targets(ex.inputs(), 0.9, 1.0);
+  const Md y = retrace_targets(ex.inputs(), 0.9, 1.0);
   // c = (1, 0.5, min(1, 2) = 1). Y2 = 3 + 0.9 * 41 (truncation bootstraps V(x_3)).
   CHECK(y(0, 2) == Approx(39.9));
   CHECK(y(0, 1) == Approx(2 + 0.9 * (31 - 1 * 30 + 1 * 39.9)));       // 38.81
@@ -49,19 +49,19 @@ TEST_CASE("Retrace targets match a hand-computed episode with truncated importan
 TEST_CASE("A terminated episode does not bootstrap its last step, a truncated one does") {
   Example ex;
   ex.terminated[0] = true;
-  const M y = retrace_targets(ex.inputs(), 0.9, 1.0);
+  const Md y = retrace_targets(ex.inputs(), 0.9, 1.0);
   CHECK(y(0, 2) == Approx(3.0));
   CHECK(y(0, 1) == Approx(2 + 0.9 * (31 - 30 + 3)));
   CHECK(y(0, 0) == Approx(1 + 0.9 * (21 - 10 + 0.5 * 5.6)));
   ex.terminated[0] = false;
-  const M y2 = retrace_targets(ex.inputs(), 0.9, 1.0);
+  const Md y2 = retrace_targets(ex.inputs(), 0.9, 1.0);
   CHECK(y2(0, 2) == Approx(3 + 0.9 * 41));
 }
 
 TEST_CASE("Retrace with lambda 0 gives one-step TD targets") {
   apes::Rng rng(3);
   const Index B = 4, T = 7;
-  M r(B, T), q(B, T), v(B, T + 1), lr(B, T);
+  Md r(B, T), q(B, T), v(B, T + 1), lr(B, T);
   for (Index i = 0; i < r.size(); ++i) {
     r.data()[i] = rng.normal();
     q.data()[i] = rng.normal();
@@ -70,7 +70,7 @@ TEST_CASE("Retrace with lambda 0 gives one-step TD targets") {
   for (Index i = 0; i < v.size(); ++i) v.data()[i] = rng.normal();
   std::vector<Index> len{7, 1, 4, 6};
   bool term[4] = {false, true, false, true};
-  const M y = retrace_targets<double>({r, q, v, lr, len, std::span<const bool>(term, 4)}, 0.95, 0);
+  const Md y = retrace_targets<double>({r, q, v, lr, len, std::span<const bool>(term, 4)}, 0.95, 0);
   for (Index b = 0; b < B; ++b)
     for (Index t = 0; t < T; ++t) {
       const Index L = len[std::size_t(b)];
@@ -86,7 +86,7 @@ TEST_CASE("Retrace with lambda 0 gives one-step TD targets") {
 TEST_CASE("On-policy Retrace with lambda 1 gives the discounted return plus the bootstrap") {
   apes::Rng rng(5);
   const Index B = 3, T = 6;
-  M r(B, T), q(B, T), v(B, T + 1), lr = M::Zero(B, T);
+  Md r(B, T), q(B, T), v(B, T + 1), lr = Md::Zero(B, T);
   for (Index i = 0; i < r.size(); ++i) {
     r.data()[i] = rng.normal();
     q.data()[i] = 10 * rng.normal();  // arbitrary critic values cancel out exactly
@@ -99,7 +99,7 @@ TEST_CASE("On-policy Retrace with lambda 1 gives the discounted return plus the 
   for (Index b = 0; b < B; ++b) v(b, len[std::size_t(b)]) = 10 * rng.normal();
   bool term[3] = {false, false, true};
   const double gamma = 0.9;
-  const M y = retrace_targets<double>({r, q, v, lr, len, std::span<const bool>(term, 3)}, gamma, 1);
+  const Md y = retrace_targets<double>({r, q, v, lr, len, std::span<const bool>(term, 3)}, gamma, 1);
   for (Index b = 0; b < B; ++b) {
     const Index L = len[std::size_t(b)];
     for (Index t = 0; t < L; ++t) {
@@ -112,7 +112,7 @@ TEST_CASE("On-policy Retrace with lambda 1 gives the discounted return plus the 
 }
 
 TEST_CASE("The validity mask keeps the first length steps of each row") {
-  M mask;
+  Md mask;
   std::vector<Index> len{2, 4};
   apes::algo::valid_mask<double>(len, 4, mask);
   CHECK(mask.row(0).sum() == 2.0);
