@@ -19,7 +19,3 @@ if(TARGET apes_cli AND APES_WITH_MPI)
   find_package(MPI REQUIRED COMPONENTS CXX)
   target_compile_definitions(apes_test_cli PRIVATE APES_MPIEXEC="${MPIEXEC_EXECUTABLE}")
 endif()
-# Each CLI test file keeps its own helpers (cli(), scratch(), bc_run()) under the same names, so
-# this layer is compiled file by file even with APES_UNITY_TESTS; its files run `apes` in child
-# processes and instantiate little.
-set_target_properties(apes_test_cli PROPERTIES UNITY_BUILD OFF)

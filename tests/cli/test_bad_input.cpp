@@ -21,13 +21,13 @@
 
 #ifdef APES_CLI
 namespace {
+using apes::test::cli;
+using apes::test::quoted;
 
 namespace fs = std::filesystem;
 using apes::test::scratch;
 
-apes::test::Run cli(const std::string& args) { return apes::test::run_apes(APES_CLI, args); }
 
-std::string quoted(const fs::path& p) { return "'" + p.string() + "'"; }
 
 std::string slurp(const fs::path& p) {
   std::ifstream in(p, std::ios::binary);
@@ -76,7 +76,7 @@ Scratches& scratches() {
 }
 
 /// One finished smoke stage-1 run, shared by the tests of one process.
-const fs::path& bc_run() {
+const fs::path& bad_input_bc_run() {
   static const fs::path dir = [] {
     auto d = scratch("bad-input-bc-" + std::to_string(getpid()));
     scratches().dirs.push_back(d);
@@ -91,7 +91,7 @@ const fs::path& bc_run() {
 fs::path bc_copy(const std::string& name) {
   const fs::path d = work(name) / "bc";
   scratches().dirs.push_back(d.parent_path());
-  fs::copy(bc_run(), d, fs::copy_options::recursive);
+  fs::copy(bad_input_bc_run(), d, fs::copy_options::recursive);
   return d;
 }
 

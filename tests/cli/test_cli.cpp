@@ -12,13 +12,11 @@
 
 #ifdef APES_CLI
 namespace {
+using apes::test::cli;
 
 using apes::test::Run;
 
 // Runs `apes <args>`; `streams` is appended to the shell command (e.g. "2>&1", "2>/dev/null").
-Run cli(const std::string& args, const std::string& streams = "2>&1") {
-  return apes::test::run_apes(APES_CLI, args, streams);
-}
 
 bool contains(const std::string& s, const std::string& what) {
   return s.find(what) != std::string::npos;

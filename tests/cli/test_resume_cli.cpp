@@ -40,6 +40,8 @@ extern char** environ;
 
 #ifdef APES_CLI
 namespace {
+using apes::test::cli;
+using apes::test::has;
 namespace fs = std::filesystem;
 using apes::test::check_same_files;
 using apes::test::file_bytes;
@@ -48,12 +50,8 @@ using apes::test::quoted;
 using apes::test::read_json;
 using apes::test::without_wall_clock;
 
-apes::test::Run cli(const std::string& args) { return apes::test::run_apes(APES_CLI, args); }
-bool has(const std::string& s, const std::string& what) {
-  return s.find(what) != std::string::npos;
-}
 /// One scratch directory per process and name (ctest runs test cases in parallel processes).
-fs::path scratch(const std::string& name) {
+fs::path resume_scratch(const std::string& name) {
   return apes::test::scratch("resume-" + name + "-" + std::to_string(getpid()));
 }
 
@@ -138,9 +136,9 @@ using Stage1Trainer = apes::methods::trainer_for<apes::Stage1, E, apes::methods:
                                                  apes::methods::Stage1Priors>::type;
 
 /// A smoke stage-1 run for the stage-2 tests of this process.
-const fs::path& bc_run() {
+const fs::path& resume_bc_run() {
   static const fs::path dir = [] {
-    auto d = scratch("bc-from");
+    auto d = resume_scratch("bc-from");
     REQUIRE(cli("bc --preset smoke --seed 2 --out " + quoted(d)).code == 0);
     return d;
   }();
@@ -150,7 +148,7 @@ const fs::path& bc_run() {
 }  // namespace
 
 TEST_CASE("apes bc killed at a random moment and resumed ends as an uninterrupted run") {
-  const auto whole = scratch("bc-whole"), cut = scratch("bc-cut");
+  const auto whole = resume_scratch("bc-whole"), cut = resume_scratch("bc-cut");
   const std::string common = "bc --preset smoke --seed 6 --out ";
   REQUIRE(cli(common + quoted(whole)).code == 0);
   const auto expected = read_json(whole / "result.json");
@@ -164,11 +162,11 @@ TEST_CASE("apes bc killed at a random moment and resumed ends as an uninterrupte
 }
 
 TEST_CASE("apes transfer killed at a random moment and resumed ends as an uninterrupted run") {
-  const auto whole = scratch("tr-whole"), cut = scratch("tr-cut");
+  const auto whole = resume_scratch("tr-whole"), cut = resume_scratch("tr-cut");
   for (const char* method : {"apes", "rec-sac"}) {
     INFO(method);
     const std::string common = std::string("transfer --task sparse-2 --method ") + method +
-                               " --preset smoke --seed 5 --from " + bc_run().string() + " --out ";
+                               " --preset smoke --seed 5 --from " + resume_bc_run().string() + " --out ";
     fs::remove_all(whole);
     REQUIRE(cli(common + quoted(whole)).code == 0);
     const auto expected = read_json(whole / "result.json");
@@ -184,7 +182,7 @@ TEST_CASE("apes transfer killed at a random moment and resumed ends as an uninte
 }
 
 TEST_CASE("resuming refuses a run without a training state or with another config") {
-  const auto dir = scratch("refuse"), bare = scratch("refuse-bare");
+  const auto dir = resume_scratch("refuse"), bare = resume_scratch("refuse-bare");
   const std::string bc = "bc --preset smoke --seed 1 --out ";
   REQUIRE(cli(bc + quoted(dir)).code == 0);
   const std::string result = file_bytes(dir / "result.json");
@@ -215,9 +213,9 @@ TEST_CASE("resuming refuses a run without a training state or with another confi
   CHECK(has(r.out, "config.json"));
 
   // Stage 2: another method than the run's.
-  const auto tr = scratch("refuse-tr");
+  const auto tr = resume_scratch("refuse-tr");
   const std::string transfer = "transfer --task sparse-2 --preset smoke --seed 1 --from " +
-                               quoted(bc_run()) + " --out " + quoted(tr);
+                               quoted(resume_bc_run()) + " --out " + quoted(tr);
   REQUIRE(cli(transfer + " --method apes").code == 0);
   r = cli(transfer + " --method apes-h1 --resume");
   CHECK(r.code == 2);
@@ -229,7 +227,7 @@ TEST_CASE("resuming refuses a run without a training state or with another confi
 }
 
 TEST_CASE("resuming a stage-2 run refuses another stage-1 run's modules under the same --from") {
-  const auto from = scratch("fp-from"), tr = scratch("fp-tr");
+  const auto from = resume_scratch("fp-from"), tr = resume_scratch("fp-tr");
   REQUIRE(cli("bc --preset smoke --seed 3 --out " + quoted(from)).code == 0);
   const std::string transfer = "transfer --task sparse-2 --preset smoke --seed 1 --method apes "
                                "--from " + quoted(from) + " --out " + quoted(tr);
@@ -265,7 +263,7 @@ TEST_CASE("resuming a stage-2 run refuses another stage-1 run's modules under th
 }
 
 TEST_CASE("a NaN in a prior stops apes bc naming the module, the loss and the update") {
-  const auto dir = scratch("nan-bc");
+  const auto dir = resume_scratch("nan-bc");
   // The prior is poisoned right after the training state of update 40 (the first at or after 30).
   const auto r = cli("bc --preset smoke --seed 4 --out " + quoted(dir) + " --inject-nan 30");
   INFO(r.out);
@@ -285,19 +283,19 @@ TEST_CASE("a NaN in a prior stops apes bc naming the module, the loss and the up
 }
 
 TEST_CASE("a NaN in a critic stops apes transfer naming the module, the loss and the step") {
-  const auto dir = scratch("nan-tr");
+  const auto dir = resume_scratch("nan-tr");
   const auto r = cli("transfer --task sparse-2 --method apes --preset smoke --seed 4 --from " +
-                     quoted(bc_run()) + " --out " + quoted(dir) + " --inject-nan 300");
+                     quoted(resume_bc_run()) + " --out " + quoted(dir) + " --inject-nan 300");
   INFO(r.out);
   CHECK(r.code == 1);
   CHECK(has(r.out, "numerical fault in critic: loss = nan"));
   CHECK(has(r.out, "(env step "));
   CHECK(!fs::exists(dir / "result.json"));
   apes::io::Stage1ConfigFile bc;
-  apes::io::load_config(bc_run() / "config.json", bc);
+  apes::io::load_config(resume_bc_run() / "config.json", bc);
   apes::io::Stage2ConfigFile cfg;
   apes::io::load_config(dir / "config.json", cfg);
-  const auto modules = apes::Stage1Modules::of(bc, bc_run() / "checkpoint");
+  const auto modules = apes::Stage1Modules::of(bc, resume_bc_run() / "checkpoint");
   apes::methods::Transfer<E, apes::methods::Apes> t(cfg, E::transfer_task("sparse-2"), &modules);
   t.load_state(apes::io::Checkpoint::open(dir / "state", {"apes.stage2-state", 1, "corridor"}));
   CHECK(t.env_steps() >= 300);  // the first episode end at or after env step 300
@@ -307,7 +305,7 @@ TEST_CASE("a NaN in a critic stops apes transfer naming the module, the loss and
 }
 
 TEST_CASE("apes bc gives a bit-identical result.json for a seed and another for another seed") {
-  const auto a = scratch("det-a"), b = scratch("det-b"), c = scratch("det-c");
+  const auto a = resume_scratch("det-a"), b = resume_scratch("det-b"), c = resume_scratch("det-c");
   const std::string bc = "bc --preset smoke --out ";
   REQUIRE(cli(bc + quoted(a) + " --seed 8").code == 0);
   REQUIRE(cli(bc + quoted(b) + " --seed 8").code == 0);

@@ -16,15 +16,11 @@
 
 #if defined(APES_CLI) && defined(APES_CLI_STACK)
 namespace {
+using apes::test::cli;
+using apes::test::has;
 using apes::test::read_json;
 using apes::test::Run;
 using apes::test::scratch;
-Run cli(const std::string& args, const std::string& streams = "2>&1") {
-  return apes::test::run_apes(APES_CLI, args, streams);
-}
-bool has(const std::string& s, const std::string& what) {
-  return s.find(what) != std::string::npos;
-}
 
 std::vector<unsigned char> read_bytes(const std::filesystem::path& p) {
   std::ifstream in(p, std::ios::binary);

@@ -12,6 +12,7 @@
 
 #if defined(APES_CLI) && defined(APES_CLI_WITH_STACK)
 namespace {
+using apes::test::cli;
 namespace fs = std::filesystem;
 using apes::test::check_same_files;
 using apes::test::file_bytes;
@@ -21,9 +22,8 @@ using apes::test::quoted;
 using apes::test::read_json;
 using apes::test::without_wall_clock;
 
-apes::test::Run cli(const std::string& args) { return apes::test::run_apes(APES_CLI, args); }
 /// One scratch directory per process and name (ctest runs test cases in parallel processes).
-fs::path scratch(const std::string& name) {
+fs::path stack_stages_scratch(const std::string& name) {
   return apes::test::scratch("stack-stages-" + name + "-" + std::to_string(getpid()));
 }
 
@@ -31,9 +31,9 @@ const std::string kBc = "bc --env stack --preset smoke --seed 2 --out ";
 const std::string kTransfer = "transfer --env stack --task blocks-4 --preset smoke ";
 
 /// One smoke stage-1 run on Stack shared by the test cases of this process.
-const fs::path& bc_run() {
+const fs::path& stack_stages_bc_run() {
   static const fs::path dir = [] {
-    auto d = scratch("bc");
+    auto d = stack_stages_scratch("bc");
     const auto r = cli(kBc + quoted(d));
     INFO(r.out);
     REQUIRE(r.code == 0);
@@ -44,7 +44,7 @@ const fs::path& bc_run() {
 }  // namespace
 
 TEST_CASE("apes bc --env stack writes a stage-1 run of depth 5 with every prior") {
-  const auto r = read_json(bc_run() / "result.json");
+  const auto r = read_json(stack_stages_bc_run() / "result.json");
   CHECK(r.at("env") == "stack");
   CHECK(r.at("preset") == "smoke");
   CHECK(r.at("seed") == 2);
@@ -52,7 +52,7 @@ TEST_CASE("apes bc --env stack writes a stage-1 run of depth 5 with every prior"
     INFO(p);
     REQUIRE(r.at("priors").contains(p));
     CHECK(r["priors"][p].at("kl").get<double>() >= 0);
-    CHECK(fs::exists(bc_run() / "checkpoint" / (std::string(p) + ".params")));
+    CHECK(fs::exists(stack_stages_bc_run() / "checkpoint" / (std::string(p) + ".params")));
   }
   CHECK(r.at("expert_return_mean").get<double>() > 1.0);  // the expert stacks the source pairs
   CHECK(r.at("episodes") == 40);
@@ -60,22 +60,22 @@ TEST_CASE("apes bc --env stack writes a stage-1 run of depth 5 with every prior"
   // (0.07: StackConfig's default, docs/stack.md; this test binary does not link Bullet.)
   CHECK(r.at("env_settings").at("expert_noise").get<double>() == 0.07);
   CHECK(r.at("env_settings").at("block_masses").size() == 4);
-  CHECK(read_json(bc_run() / "env.json") == r.at("env_settings"));
-  const auto cfg = read_json(bc_run() / "config.json");
+  CHECK(read_json(stack_stages_bc_run() / "env.json") == r.at("env_settings"));
+  const auto cfg = read_json(stack_stages_bc_run() / "config.json");
   CHECK(cfg.at("high_depth") == 5);  // appendix D: pi^H's history depth on Stack
   CHECK(cfg.at("episodes") == 40);
-  CHECK(fs::exists(bc_run() / "checkpoint" / "pi_l.params"));
-  CHECK(fs::exists(bc_run() / "attention.json"));
+  CHECK(fs::exists(stack_stages_bc_run() / "checkpoint" / "pi_l.params"));
+  CHECK(fs::exists(stack_stages_bc_run() / "attention.json"));
   // The same seed again: the same result.json, bit for bit but the wall-clock time.
-  const auto again = scratch("bc-again");
+  const auto again = stack_stages_scratch("bc-again");
   REQUIRE(cli(kBc + quoted(again)).code == 0);
   CHECK(without_wall_clock(read_json(again / "result.json")) == without_wall_clock(r));
-  CHECK(file_bytes(again / "attention.json") == file_bytes(bc_run() / "attention.json"));
+  CHECK(file_bytes(again / "attention.json") == file_bytes(stack_stages_bc_run() / "attention.json"));
   fs::remove_all(again);
 }
 
 TEST_CASE("apes run --env stack does both stages on blocks-4 beside the paper's Stack column") {
-  const auto dir = scratch("run");
+  const auto dir = stack_stages_scratch("run");
   const auto r =
       cli("run --env stack --method apes --method rec-sac --preset smoke --seed 1 --out " +
           quoted(dir));
@@ -105,8 +105,8 @@ TEST_CASE("apes run --env stack does both stages on blocks-4 beside the paper's 
 }
 
 TEST_CASE("apes transfer --env stack gives a bit-identical result.json for a seed") {
-  const auto a = scratch("det-a"), b = scratch("det-b"), c = scratch("det-c");
-  const std::string args = kTransfer + "--method apes-h1 --from " + quoted(bc_run()) + " --out ";
+  const auto a = stack_stages_scratch("det-a"), b = stack_stages_scratch("det-b"), c = stack_stages_scratch("det-c");
+  const std::string args = kTransfer + "--method apes-h1 --from " + quoted(stack_stages_bc_run()) + " --out ";
   REQUIRE(cli(args + quoted(a) + " --seed 3").code == 0);
   REQUIRE(cli(args + quoted(b) + " --seed 3").code == 0);
   REQUIRE(cli(args + quoted(c) + " --seed 4").code == 0);
@@ -118,8 +118,8 @@ TEST_CASE("apes transfer --env stack gives a bit-identical result.json for a see
 }
 
 TEST_CASE("apes bc --env stack --resume refuses a run made with other environment settings") {
-  const auto copy = scratch("bc-other-noise");
-  fs::copy(bc_run(), copy, fs::copy_options::recursive);
+  const auto copy = stack_stages_scratch("bc-other-noise");
+  fs::copy(stack_stages_bc_run(), copy, fs::copy_options::recursive);
   const auto before = file_bytes(copy / "result.json");
   auto env = read_json(copy / "env.json");
   env["expert_noise"] = 0.1;  // as if the demonstrations had been made with the earlier noise
@@ -145,7 +145,7 @@ TEST_CASE("interrupted stack runs resumed with --resume end as uninterrupted one
   // --inject-nan stops a run (exit code 1) right after a training-state checkpoint; the resumed
   // run continues from that state without the NaN.
   SECTION("stage 1") {
-    const auto cut = scratch("bc-cut");
+    const auto cut = stack_stages_scratch("bc-cut");
     const auto stopped = cli(kBc + quoted(cut) + " --inject-nan 16");
     INFO(stopped.out);
     REQUIRE(stopped.code == 1);
@@ -155,16 +155,16 @@ TEST_CASE("interrupted stack runs resumed with --resume end as uninterrupted one
     REQUIRE(r.code == 0);
     CHECK(has(r.out, "resuming at update 16"));
     CHECK(without_wall_clock(read_json(cut / "result.json")) ==
-          without_wall_clock(read_json(bc_run() / "result.json")));
-    check_same_files(cut / "checkpoint", bc_run() / "checkpoint");
+          without_wall_clock(read_json(stack_stages_bc_run() / "result.json")));
+    check_same_files(cut / "checkpoint", stack_stages_bc_run() / "checkpoint");
     fs::remove_all(cut);
   }
   SECTION("stage 2") {
     for (const char* method : {"apes", "rec-sac"}) {
       INFO(method);
-      const auto whole = scratch("tr-whole"), cut = scratch("tr-cut");
+      const auto whole = stack_stages_scratch("tr-whole"), cut = stack_stages_scratch("tr-cut");
       const std::string common =
-          kTransfer + "--method " + method + " --seed 5 --from " + quoted(bc_run()) + " --out ";
+          kTransfer + "--method " + method + " --seed 5 --from " + quoted(stack_stages_bc_run()) + " --out ";
       REQUIRE(cli(common + quoted(whole)).code == 0);
       const auto stopped = cli(common + quoted(cut) + " --inject-nan 200");
       INFO(stopped.out);
@@ -186,7 +186,7 @@ TEST_CASE("interrupted stack runs resumed with --resume end as uninterrupted one
 
 TEST_CASE(
     "a stage-1 run of another env, or a corridor task, is refused on stack with exit code 2") {
-  const auto corridor_bc = scratch("corridor-bc"), out = scratch("refused");
+  const auto corridor_bc = stack_stages_scratch("corridor-bc"), out = stack_stages_scratch("refused");
   REQUIRE(cli("bc --env corridor --preset smoke --seed 1 --out " + quoted(corridor_bc)).code == 0);
   struct Case {
     std::string args, message;
@@ -195,10 +195,10 @@ TEST_CASE(
       {kTransfer + "--method apes --from " + quoted(corridor_bc),
        "made on environment \"corridor\", not stack"},
       {"transfer --env corridor --task sparse-2 --preset smoke --method apes --from " +
-           quoted(bc_run()),
+           quoted(stack_stages_bc_run()),
        "made on environment \"stack\", not corridor"},
       {"transfer --env stack --task sparse-2 --preset smoke --method apes --from " +
-           quoted(bc_run()),
+           quoted(stack_stages_bc_run()),
        "unknown task 'sparse-2' for environment 'stack'; valid tasks: blocks-4"},
       {kTransfer + "--method apes", "--from"},
       {"bc --env stack --preset smoke --set high_depth=24", "must be 5"},
@@ -219,7 +219,7 @@ TEST_CASE(
 }
 
 TEST_CASE("apes sweep plans and runs stack groups") {
-  const auto dir = scratch("sweep");
+  const auto dir = stack_stages_scratch("sweep");
   fs::create_directories(dir);
   const fs::path spec = dir / "spec.json";
   std::ofstream(spec) << R"({"name": "stack-smoke", "preset": "smoke", "seeds": [0],

@@ -31,21 +31,15 @@ extern char** environ;
 
 #ifdef APES_CLI
 namespace {
+using apes::test::cli;
+using apes::test::has;
 namespace fs = std::filesystem;
+using apes::test::quoted;
 using apes::test::read_json;
 using apes::test::without_wall_clock;
 
-apes::test::Run cli(const std::string& args) { return apes::test::run_apes(APES_CLI, args); }
-bool has(const std::string& s, const std::string& what) {
-  return s.find(what) != std::string::npos;
-}
-fs::path scratch(const std::string& name) {
+fs::path sweep_scratch(const std::string& name) {
   return apes::test::scratch("sweep-" + name + "-" + std::to_string(getpid()));
-}
-std::string q(const fs::path& p) {
-  std::string s = "'";
-  s.append(p.string()).append("'");  // (GCC 12 warns, falsely, about "x" + std::string&&)
-  return s;
 }
 
 fs::path write_spec(const fs::path& dir, const std::string& name, const std::string& text) {
@@ -77,9 +71,9 @@ std::string bytes(const fs::path& p) {
 /// A finished sweep of kSpec in `dir` (made once per test process).
 const fs::path& reference_sweep() {
   static const fs::path dir = [] {
-    const fs::path d = scratch("reference");
+    const fs::path d = sweep_scratch("reference");
     const fs::path spec = write_spec(d.string() + "-spec", "t", kSpec);
-    const auto r = cli("sweep " + q(spec) + " --out " + q(d) + " --jobs 2");
+    const auto r = cli("sweep " + quoted(spec) + " --out " + quoted(d) + " --jobs 2");
     INFO(r.out);
     REQUIRE(r.code == 0);
     return d;
@@ -116,13 +110,13 @@ TEST_CASE("apes sweep runs every run of a spec and shares one stage-1 run per se
   CHECK(index["runs"][2]["result"]["method"] == "apes");
 
   // The same commands typed by hand give the same results, bit for bit.
-  const fs::path by_hand = scratch("by-hand");
-  REQUIRE(cli("bc --env corridor --preset smoke --seed 0 --out " + q(by_hand / "bc")).code == 0);
+  const fs::path by_hand = sweep_scratch("by-hand");
+  REQUIRE(cli("bc --env corridor --preset smoke --seed 0 --out " + quoted(by_hand / "bc")).code == 0);
   CHECK(without_wall_clock(read_json(by_hand / "bc/result.json")) ==
         without_wall_clock(read_json(d / "bc/corridor/seed-0/result.json")));
   REQUIRE(cli("transfer --env corridor --task sparse-2 --method apes --preset smoke --seed 0 "
               "--from " +
-              q(by_hand / "bc") + " --out " + q(by_hand / "apes"))
+              quoted(by_hand / "bc") + " --out " + quoted(by_hand / "apes"))
               .code == 0);
   CHECK(comparable(by_hand / "apes/result.json") ==
         comparable(d / "corridor/sparse-2/apes/seed-0/result.json"));
@@ -133,8 +127,8 @@ TEST_CASE("apes sweep started again on a finished sweep trains nothing and chang
   const fs::path& d = reference_sweep();
   std::vector<std::string> before;
   for (const auto& id : kRuns) before.push_back(bytes(d / id / "result.json"));
-  const fs::path spec = write_spec(scratch("again-spec"), "t", kSpec);
-  const auto r = cli("sweep " + q(spec) + " --out " + q(d));
+  const fs::path spec = write_spec(sweep_scratch("again-spec"), "t", kSpec);
+  const auto r = cli("sweep " + quoted(spec) + " --out " + quoted(d));
   INFO(r.out);
   REQUIRE(r.code == 0);
   CHECK(has(r.out, "4 runs (4 finished earlier)"));
@@ -144,7 +138,7 @@ TEST_CASE("apes sweep started again on a finished sweep trains nothing and chang
   const auto index = read_json(d / "sweep-t.json");
   for (const auto& run : index["runs"]) CHECK(run["finished_earlier"] == true);
   // --dry-run lists the runs as finished and runs nothing.
-  const auto dry = cli("sweep " + q(spec) + " --out " + q(d) + " --dry-run");
+  const auto dry = cli("sweep " + quoted(spec) + " --out " + quoted(d) + " --dry-run");
   CHECK(dry.code == 0);
   CHECK(has(dry.out,
             "finished   apes --threads 1 transfer --env corridor --task sparse-2 "
@@ -198,8 +192,8 @@ bool alive(pid_t pid) {
 TEST_CASE(
     "apes sweep killed mid-way and started again ends with an uninterrupted sweep's results") {
   const fs::path& reference = reference_sweep();
-  const fs::path d = scratch("killed");
-  const fs::path spec = write_spec(scratch("killed-spec"), "t", kSpec);
+  const fs::path d = sweep_scratch("killed");
+  const fs::path spec = write_spec(sweep_scratch("killed-spec"), "t", kSpec);
   const pid_t pid =
       spawn_sweep({spec.string(), "--out", d.string(), "--jobs", "1"}, d.string() + ".log");
   // Kill it once the first stage-2 run has written a training state (or, on a fast machine,
@@ -223,7 +217,7 @@ TEST_CASE(
   }
   CHECK(!fs::exists(d / "corridor/sparse-2/rec-sac/seed-0/result.json"));
 
-  const auto r = cli("sweep " + q(spec) + " --out " + q(d) + " --jobs 2");
+  const auto r = cli("sweep " + quoted(spec) + " --out " + quoted(d) + " --jobs 2");
   INFO(r.out);
   REQUIRE(r.code == 0);
   for (const auto& id : kRuns) {
@@ -234,11 +228,11 @@ TEST_CASE(
 }
 
 TEST_CASE("apes sweep reports a failed run, skips the runs that need it and exits 1") {
-  const fs::path d = scratch("failed");
+  const fs::path d = sweep_scratch("failed");
   fs::create_directories(d / "bc/corridor");
   std::ofstream(d / "bc/corridor/seed-0") << "a file where the stage-1 run's folder goes\n";
-  const fs::path spec = write_spec(scratch("failed-spec"), "t", kSpec);
-  const auto r = cli("sweep " + q(spec) + " --out " + q(d) + " --jobs 2");
+  const fs::path spec = write_spec(sweep_scratch("failed-spec"), "t", kSpec);
+  const auto r = cli("sweep " + quoted(spec) + " --out " + quoted(d) + " --jobs 2");
   INFO(r.out);
   CHECK(r.code == 1);
   CHECK(has(r.out, "FAILED  bc/corridor/seed-0"));
@@ -257,7 +251,7 @@ TEST_CASE("apes sweep reports a failed run, skips the runs that need it and exit
 }
 
 TEST_CASE("apes sweep refuses a bad spec with one line and exit code 2, before anything runs") {
-  const fs::path dir = scratch("bad-specs");
+  const fs::path dir = sweep_scratch("bad-specs");
   const fs::path out = dir / "out";
   struct Case {
     const char* what;
@@ -305,7 +299,7 @@ TEST_CASE("apes sweep refuses a bad spec with one line and exit code 2, before a
   for (const auto& c : cases) {
     INFO(c.what);
     const fs::path spec = write_spec(dir, "spec", c.text);
-    const auto r = cli("sweep " + q(spec) + " --out " + q(out));
+    const auto r = cli("sweep " + quoted(spec) + " --out " + quoted(out));
     INFO(r.out);
     CHECK(r.code == 2);
     CHECK(has(r.out, "apes sweep: error: "));
@@ -313,7 +307,7 @@ TEST_CASE("apes sweep refuses a bad spec with one line and exit code 2, before a
     CHECK(has(r.out, spec.string()));
     CHECK(!fs::exists(out));
   }
-  const auto missing = cli("sweep " + q(dir / "none.json") + " --out " + q(out));
+  const auto missing = cli("sweep " + quoted(dir / "none.json") + " --out " + quoted(out));
   CHECK(missing.code == 2);
   CHECK(has(missing.out, "none.json"));
   CHECK(!fs::exists(out));
@@ -321,15 +315,15 @@ TEST_CASE("apes sweep refuses a bad spec with one line and exit code 2, before a
 }
 
 TEST_CASE("two sweeps never run in one folder") {
-  const fs::path d = scratch("locked");
+  const fs::path d = sweep_scratch("locked");
   fs::create_directories(d);
   const int fd = open((d / ".sweep.lock").c_str(), O_RDWR | O_CREAT, 0644);
   REQUIRE(fd >= 0);
   REQUIRE(flock(fd, LOCK_EX | LOCK_NB) == 0);
   const std::string pid = std::to_string(getpid());
   REQUIRE(write(fd, pid.data(), pid.size()) == static_cast<ssize_t>(pid.size()));
-  const fs::path spec = write_spec(scratch("locked-spec"), "t", kSpec);
-  const auto r = cli("sweep " + q(spec) + " --out " + q(d));
+  const fs::path spec = write_spec(sweep_scratch("locked-spec"), "t", kSpec);
+  const auto r = cli("sweep " + quoted(spec) + " --out " + quoted(d));
   close(fd);
   INFO(r.out);
   CHECK(r.code == 2);
@@ -346,13 +340,13 @@ namespace {
 TEST_CASE("apes sweep under mpirun -n 2 gives the results of the same sweep without MPI") {
   namespace fs = std::filesystem;
   const fs::path& reference = reference_sweep();
-  const fs::path d = scratch("mpi");
-  const fs::path spec = write_spec(scratch("mpi-spec"), "t", kSpec);
+  const fs::path d = sweep_scratch("mpi");
+  const fs::path spec = write_spec(sweep_scratch("mpi-spec"), "t", kSpec);
   // Loopback only; as root (CI) OpenMPI wants to be told; two ranks on however many cores.
   std::string cmd = std::string("OMP_NUM_THREADS=1 '") + APES_MPIEXEC + "' -n 2 --oversubscribe " +
                     (getuid() == 0 ? "--allow-run-as-root " : "") + "--mca btl self,tcp " +
-                    "--mca btl_tcp_if_include lo '" + APES_CLI + "' sweep " + q(spec) + " --out " +
-                    q(d) + " 2>&1";
+                    "--mca btl_tcp_if_include lo '" + APES_CLI + "' sweep " + quoted(spec) + " --out " +
+                    quoted(d) + " 2>&1";
   FILE* p = popen(cmd.c_str(), "r");
   REQUIRE(p != nullptr);
   std::string out;

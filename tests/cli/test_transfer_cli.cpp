@@ -12,15 +12,13 @@
 
 #ifdef APES_CLI
 namespace {
+using apes::test::cli;
+using apes::test::has;
 using apes::test::read_json;
 using apes::test::scratch;
-apes::test::Run cli(const std::string& args) { return apes::test::run_apes(APES_CLI, args); }
-bool has(const std::string& s, const std::string& what) {
-  return s.find(what) != std::string::npos;
-}
 
 /// One smoke stage-1 run shared by the tests below.
-const std::filesystem::path& bc_run() {
+const std::filesystem::path& transfer_bc_run() {
   static const std::filesystem::path dir = [] {
     // ctest runs each test case in its own process, at the same time: one directory per process.
     auto d = scratch("transfer-bc-" + std::to_string(getpid()));
@@ -76,7 +74,7 @@ TEST_CASE("apes run does both stages and prints APES beside a baseline and the p
 TEST_CASE("apes transfer gives a bit-identical result.json for a seed and another for another") {
   const auto a = scratch("transfer-a"), b = scratch("transfer-b"), c = scratch("transfer-c");
   const std::string args =
-      "transfer --task semi-sparse-4 --method apes-h1 --preset smoke --from '" + bc_run().string() +
+      "transfer --task semi-sparse-4 --method apes-h1 --preset smoke --from '" + transfer_bc_run().string() +
       "' --out ";
   REQUIRE(cli(args + "'" + a.string() + "' --seed 3").code == 0);
   REQUIRE(cli(args + "'" + b.string() + "' --seed 3").code == 0);
@@ -95,7 +93,7 @@ TEST_CASE("apes transfer gives a bit-identical result.json for a seed and anothe
 TEST_CASE("apes transfer answers bad input with exit code 2 and writes nothing") {
   const auto dir = scratch("transfer-bad");
   const std::string out = " --out '" + dir.string() + "'";
-  const std::string from = " --from '" + bc_run().string() + "'";
+  const std::string from = " --from '" + transfer_bc_run().string() + "'";
   struct Case {
     std::string args, message;
   };

@@ -36,6 +36,13 @@ inline Run run_apes(const char* exe, const std::string& args, const std::string&
   return r;
 }
 
+#ifdef APES_CLI
+/// `apes <args>` of this build (APES_CLI).
+inline Run cli(const std::string& args, const std::string& streams = "2>&1") {
+  return run_apes(APES_CLI, args, streams);
+}
+#endif
+
 inline nlohmann::json read_json(const std::filesystem::path& p) {
   std::ifstream in(p);
   return nlohmann::json::parse(in);
@@ -72,7 +79,11 @@ inline bool has(const std::string& s, const std::string& what) {
 }
 
 /// A path in single quotes, for a shell command line.
-inline std::string quoted(const std::filesystem::path& p) { return "'" + p.string() + "'"; }
+inline std::string quoted(const std::filesystem::path& p) {
+  std::string s = "'";
+  s.append(p.string()).append("'");  // (GCC 12 warns, falsely, about "'" + std::string&&)
+  return s;
+}
 
 /// A file's bytes ("" when it cannot be read).
 inline std::string file_bytes(const std::filesystem::path& p) {
