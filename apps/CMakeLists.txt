@@ -27,7 +27,7 @@ endif()
 if(apes_cli_sources)
   add_executable(apes_cli ${apes_cli_sources})
   set_target_properties(apes_cli PROPERTIES OUTPUT_NAME apes RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
-  target_link_libraries(apes_cli PRIVATE apes::apes apes_build_flags CLI11::CLI11 nlohmann_json::nlohmann_json)
+  target_link_libraries(apes_cli PRIVATE apes::apes apes_trainers apes_build_flags CLI11::CLI11 nlohmann_json::nlohmann_json)
   # Every source of the command parses CLI11, nlohmann/json and Eigen: parse them once. A
   # precompiled header changes no generated code.
   target_precompile_headers(apes_cli PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp> <Eigen/Core>

@@ -22,6 +22,8 @@
 #include <cstdlib>
 #include <filesystem>
 #include <string>
+#include <string_view>
+#include <type_traits>
 #include <vector>
 
 #include "apes/apes.hpp"
@@ -55,26 +57,19 @@ struct Decisions {  // hallway decisions with `done` corridors of the ordering c
   std::array<long, C + 1> q_count{};
 };
 
-template <class M>
-int inspect(const fs::path& run, const apes::Stage2Config& cfg, const std::string& task,
-            const apes::Stage1Modules& stage1, int episodes, std::uint64_t seed) {
-  methods::Transfer<E, M> t(cfg, E::transfer_task(task), &stage1);
-  auto& pi = t.policy();
-  apes::nn::load_parameters(run / "checkpoint" / "pi_h.params", pi.high().all_parameters());
-  apes::nn::ParameterList<Real> q;  // the order Stage2::save_checkpoint writes
-  for (std::size_t i = 0; i < 2; ++i) {
-    for (auto* p : t.critic().online(i).parameters()) q.push_back(p);
-    for (auto* p : t.critic().target(i).parameters()) q.push_back(p);
-  }
-  apes::nn::load_parameters(run / "checkpoint" / "critic.params", q);
+// Every method of SharedLowLevel has the same pi (methods::Policy) and critic types: the
+// inspection below is compiled once for all of them.
+using Trainer = methods::Transfer<E, methods::Apes>;
+using Hier = Trainer::Hier;
+using HighIgf = Trainer::HighIgf;
+using LowIgf = Trainer::LowIgf;
 
-  using T = methods::Transfer<E, M>;
-  using HighIgf = typename T::HighIgf;
-  using LowIgf = typename T::LowIgf;
+int report(Hier& pi, apes::algo::DoubleCritic<Real>& critic, std::size_t horizon,
+           std::string_view method, const std::string& task, int episodes, std::uint64_t seed) {
   constexpr auto hs = apes::igf::input_size_v<HighIgf, E>;
   constexpr auto ls = apes::igf::input_size_v<LowIgf, E>;
-  typename std::remove_reference_t<decltype(pi.high())>::Workspace hws;
-  typename std::remove_reference_t<decltype(pi.low())>::Workspace lws;
+  Hier::High::Workspace hws;
+  Hier::Low::Workspace lws;
   MatrixR xh(1, hs), xl(1, ls), xa(1, hs + 1), qz;
   const apes::Tanh& dist = pi.distribution();
 
@@ -91,7 +86,7 @@ int inspect(const fs::path& run, const apes::Stage2Config& cfg, const std::strin
     double ret = 0;
     Decisions* pending = nullptr;
     std::size_t progress_before = 0;
-    while (ep.actions.size() < t.horizon()) {
+    while (ep.actions.size() < horizon) {
       const std::size_t k = ep.actions.size();
       apes::igf::Input<HighIgf, E>::write(k, ep.observations, ep.actions, ep.task,
                                           std::span<Real>(xh.data(), hs));
@@ -113,7 +108,7 @@ int inspect(const fs::path& run, const apes::Stage2Config& cfg, const std::strin
           const std::size_t c = entered(env, a);
           dd.pi[c] += std::exp(double(logits(0, z) - mx)) / zsum;
           xa << xh, MatrixR::Constant(1, 1, std::tanh(u));
-          t.critic().target_min(xa, qz);
+          critic.target_min(xa, qz);
           dd.q[c] += qz(0, 0);
           ++dd.q_count[c];
         }
@@ -150,7 +145,7 @@ int inspect(const fs::path& run, const apes::Stage2Config& cfg, const std::strin
     stats.add(r);
     if (e < 8) std::printf("episode %d  return %.0f  corridors: %s\n", e, ret, seq.c_str());
   }
-  std::printf("\n%s on %s, %d episodes: return %.2f +- %.2f\n\n", std::string(M::name).c_str(),
+  std::printf("\n%s on %s, %d episodes: return %.2f +- %.2f\n\n", std::string(method).c_str(),
               task.c_str(), episodes, stats.mean(), stats.stddev());
   std::printf("hallway decisions by corridors done (columns: corridor 0..%zu, then 'none')\n",
               C - 1);
@@ -170,6 +165,22 @@ int inspect(const fs::path& run, const apes::Stage2Config& cfg, const std::strin
     std::printf("\n");
   }
   return 0;
+}
+
+template <class M>
+int inspect(const fs::path& run, const apes::Stage2Config& cfg, const std::string& task,
+            const apes::Stage1Modules& stage1, int episodes, std::uint64_t seed) {
+  methods::Transfer<E, M> t(cfg, E::transfer_task(task), &stage1);
+  static_assert(std::is_same_v<typename methods::Transfer<E, M>::Hier, Hier>);
+  auto& pi = t.policy();
+  apes::nn::load_parameters(run / "checkpoint" / "pi_h.params", pi.high().all_parameters());
+  apes::nn::ParameterList<Real> q;  // the order Stage2::save_checkpoint writes
+  for (std::size_t i = 0; i < 2; ++i) {
+    for (auto* p : t.critic().online(i).parameters()) q.push_back(p);
+    for (auto* p : t.critic().target(i).parameters()) q.push_back(p);
+  }
+  apes::nn::load_parameters(run / "checkpoint" / "critic.params", q);
+  return report(pi, t.critic(), t.horizon(), M::name, task, episodes, seed);
 }
 
 }  // namespace

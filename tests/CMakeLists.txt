@@ -5,7 +5,7 @@ option(APES_UNITY_TESTS "Compile each test layer (tests/<layer>/) as one transla
 
 # One Catch2 main, compiled once.
 add_library(apes_catch_main STATIC catch_main.cpp)
-target_link_libraries(apes_catch_main PUBLIC Catch2::Catch2 apes::apes apes_build_flags)
+target_link_libraries(apes_catch_main PUBLIC Catch2::Catch2 apes::apes apes_trainers apes_build_flags)
 
 # Each folder under tests/ that holds test_*.cpp files is one test executable, named for the layer
 # (tests/autodiff/*.cpp -> apes_test_autodiff). Adding a test file needs no edit here.

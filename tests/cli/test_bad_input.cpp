@@ -9,8 +9,6 @@
 #include <algorithm>
 #include <catch2/catch.hpp>
 #include <filesystem>
-#include <fstream>
-#include <iterator>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <system_error>
@@ -25,19 +23,9 @@ using apes::test::cli;
 using apes::test::quoted;
 
 namespace fs = std::filesystem;
+using apes::test::file_bytes;
 using apes::test::scratch;
-
-
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
-void spit(const fs::path& p, const std::string& text) {
-  std::ofstream out(p, std::ios::binary | std::ios::trunc);
-  out << text;
-}
+using apes::test::write_text;
 
 /// Runs `apes <args>` and checks the answer to bad input: exit code 2, the error on the first
 /// line, holding every one of `parts`, at most one more line (a pointer to --help), no crash.
@@ -99,7 +87,7 @@ fs::path bc_copy(const std::string& name) {
 std::vector<std::pair<std::string, std::string>> snapshot(const fs::path& dir) {
   std::vector<std::pair<std::string, std::string>> files;
   for (const auto& e : fs::recursive_directory_iterator(dir))
-    if (e.is_regular_file()) files.emplace_back(e.path().string(), slurp(e.path()));
+    if (e.is_regular_file()) files.emplace_back(e.path().string(), file_bytes(e.path()));
   std::sort(files.begin(), files.end());
   return files;
 }
@@ -138,7 +126,7 @@ TEST_CASE("a bad stage-1 config file is exit code 2 naming the file and the key"
       {"{\"seed\": " + deep + "}", {"nests deeper than 256 levels", where}},
   };
   for (const auto& c : cases) {
-    spit(cfg, c.text);
+    write_text(cfg, c.text);
     expect_bad(bc + quoted(cfg), c.parts);
     CHECK(!fs::exists(dir / "out"));  // nothing written
   }
@@ -179,7 +167,7 @@ TEST_CASE("a bad stage-2 config file is exit code 2 naming the file and the key"
       {"{\"warmup_steps\": 1e9}", {"warmup_steps must lie in [0, env_steps)", where}},
   };
   for (const auto& c : cases) {
-    spit(cfg, c.text);
+    write_text(cfg, c.text);
     expect_bad(transfer + quoted(cfg), c.parts);
     CHECK(!fs::exists(dir / "out"));
   }
@@ -202,8 +190,8 @@ TEST_CASE("a stage-1 run that is damaged, half written or of another env is exit
   SECTION("a truncated parameter file") {
     const fs::path bc = bc_copy("truncated");
     const fs::path f = bc / "checkpoint" / "pi_l.params";
-    const std::string bytes = slurp(f);
-    spit(f, bytes.substr(0, bytes.size() / 2));
+    const std::string bytes = file_bytes(f);
+    write_text(f, bytes.substr(0, bytes.size() / 2));
     expect_bad(transfer + quoted(bc.parent_path() / "out") + " --from " + quoted(bc),
                {"not a valid parameter file", f.string()});
     CHECK(!fs::exists(bc.parent_path() / "out" / "result.json"));
@@ -211,27 +199,27 @@ TEST_CASE("a stage-1 run that is damaged, half written or of another env is exit
   SECTION("a parameter file of another version") {
     const fs::path bc = bc_copy("version");
     const fs::path f = bc / "checkpoint" / "pi_l.params";
-    const std::string bytes = slurp(f);
+    const std::string bytes = file_bytes(f);
     auto doc = nlohmann::json::from_cbor(bytes.begin(), bytes.end());
     doc["version"] = 2;
     const auto cbor = nlohmann::json::to_cbor(doc);
-    spit(f, std::string(cbor.begin(), cbor.end()));
+    write_text(f, std::string(cbor.begin(), cbor.end()));
     expect_bad(transfer + quoted(bc.parent_path() / "out") + " --from " + quoted(bc),
                {"unsupported parameter file version 2", f.string()});
   }
   SECTION("a corrupt parameter file") {
     const fs::path bc = bc_copy("corrupt");
     const fs::path f = bc / "checkpoint" / "pi_l.params";
-    std::string bytes = slurp(f);
+    std::string bytes = file_bytes(f);
     bytes[bytes.size() / 2] ^= 0x5a;  // inside a weight matrix's data
-    spit(f, bytes);
+    write_text(f, bytes);
     expect_bad(transfer + quoted(bc.parent_path() / "out") + " --from " + quoted(bc),
                {"data checksum mismatch (the file is corrupt)", f.string()});
   }
   SECTION("a parameter file of deeply nested CBOR (a stack overflow for a recursive reader)") {
     const fs::path bc = bc_copy("deep");
     const fs::path f = bc / "checkpoint" / "pi_l.params";
-    spit(f, std::string(1 << 20, '\x81') + '\x00');  // a million arrays of one element
+    write_text(f, std::string(1 << 20, '\x81') + '\x00');  // a million arrays of one element
     expect_bad(transfer + quoted(bc.parent_path() / "out") + " --from " + quoted(bc),
                {"nested deeper than 64 levels", f.string()});
   }
@@ -260,13 +248,13 @@ TEST_CASE("a stage-1 run that is damaged, half written or of another env is exit
     const fs::path bc = bc_copy("shape");
     auto cfg = apes::test::read_json(bc / "config.json");
     cfg["low_hidden"] = {48};
-    spit(bc / "config.json", cfg.dump(2));
+    write_text(bc / "config.json", cfg.dump(2));
     expect_bad(transfer + quoted(bc.parent_path() / "out") + " --from " + quoted(bc),
                {"has shape", "the model expects", (bc / "checkpoint").string()});
   }
   SECTION("a run with a malformed config.json") {
     const fs::path bc = bc_copy("config");
-    spit(bc / "config.json", "{\"episodes\": ");
+    write_text(bc / "config.json", "{\"episodes\": ");
     expect_bad(transfer + quoted(bc.parent_path() / "out") + " --from " + quoted(bc),
                {"truncated JSON", (bc / "config.json").string()});
   }
@@ -274,7 +262,7 @@ TEST_CASE("a stage-1 run that is damaged, half written or of another env is exit
     const fs::path bc = bc_copy("env");
     auto result = apes::test::read_json(bc / "result.json");
     result["env"] = "pendulum";
-    spit(bc / "result.json", result.dump(2));
+    write_text(bc / "result.json", result.dump(2));
     expect_bad(transfer + quoted(bc.parent_path() / "out") + " --from " + quoted(bc),
                {"made on environment \"pendulum\", not corridor", (bc / "result.json").string()});
   }
@@ -282,7 +270,7 @@ TEST_CASE("a stage-1 run that is damaged, half written or of another env is exit
 
 TEST_CASE("an output folder that cannot be created is exit code 2 naming it") {
   const fs::path dir = work("out");
-  spit(dir / "file", "x");
+  write_text(dir / "file", "x");
   // Under a file, and a file itself.
   expect_bad("bc --preset smoke --out " + quoted(dir / "file" / "run"),
              {"Not a directory", (dir / "file" / "run").string()});
@@ -290,7 +278,7 @@ TEST_CASE("an output folder that cannot be created is exit code 2 naming it") {
              {"cannot create the run directory", (dir / "file").string()});
   // A folder the file system refuses (/proc takes no new entries, even from root).
   expect_bad("bc --preset smoke --out /proc/apes-bad-input", {"/proc/apes-bad-input"});
-  CHECK(slurp(dir / "file") == "x");
+  CHECK(file_bytes(dir / "file") == "x");
   fs::remove_all(dir);
 }
 
@@ -298,7 +286,7 @@ TEST_CASE("bad input leaves the files of an earlier good run untouched") {
   const fs::path bc = bc_copy("untouched");
   const auto before = snapshot(bc);
   const fs::path cfg = bc.parent_path() / "cfg.json";
-  spit(cfg, "{\"episodes\": -1}");
+  write_text(cfg, "{\"episodes\": -1}");
   expect_bad("bc --preset smoke --out " + quoted(bc) + " --config " + quoted(cfg),
              {"\"episodes\" is -1"});
   expect_bad("bc --preset smoke --out " + quoted(bc) + " --set high_hidden=[0]",

@@ -22,7 +22,7 @@ using apes::io::RunDirectory;
 using Catch::Matchers::Contains;
 
 namespace {
-using apes::test::slurp;
+using apes::test::file_bytes;
 using apes::test::write_text;
 
 const CheckpointKind kStage1{"apes.stage1", 1, "corridor-maze"};
@@ -92,7 +92,7 @@ TEST_CASE("a run directory is created with its checkpoint folder and no probe le
   // Creating it again is fine and keeps what is there.
   write_text(dir / "notes.txt", "n");
   RunDirectory::create(dir);
-  CHECK(slurp(dir / "notes.txt") == "n");
+  CHECK(file_bytes(dir / "notes.txt") == "n");
   CHECK(RunDirectory::open(dir).path() == dir);
 }
 
@@ -244,7 +244,7 @@ TEST_CASE("a truncated or malformed manifest is a clear error naming the manifes
   apes::test::TempDir tmp;
   const auto run = committed(tmp.path / "r", make_mlp(1), 1);
   const auto mpath = run.checkpoint_path() / "manifest.json";
-  const std::string text = slurp(mpath);
+  const std::string text = file_bytes(mpath);
   write_text(mpath, text.substr(0, text.size() / 2));
   auto msg = open_error(run.path());
   CHECK_THAT(msg, Contains("the checkpoint manifest is unreadable: truncated JSON"));
@@ -294,7 +294,7 @@ TEST_CASE("a listed file that is missing, truncated or corrupt is an error namin
   const auto run = committed(tmp.path / "r", mlp, 1);
   const auto params = run.checkpoint_path() / "prior.g1.params";
   const auto state = run.checkpoint_path() / "state.g1.json";
-  const std::string bytes = slurp(params);
+  const std::string bytes = file_bytes(params);
 
   fs::remove(params);
   auto msg = open_error(run.path());
@@ -316,7 +316,7 @@ TEST_CASE("a listed file that is missing, truncated or corrupt is an error namin
                     Contains("checksum does not match") && Contains(params.string()));
   CHECK(same_weights(probe, before));  // nothing loaded
 
-  const std::string s = slurp(state);
+  const std::string s = file_bytes(state);
   std::string s2 = s;
   s2[2] = s2[2] == 'x' ? 'y' : 'x';
   write_text(state, s2);

@@ -14,7 +14,7 @@ namespace fs = std::filesystem;
 using Catch::Matchers::Contains;
 
 namespace {
-using apes::test::slurp;
+using apes::test::file_bytes;
 using apes::test::write_text;
 
 std::string read_error(const fs::path& p) {
@@ -39,11 +39,11 @@ TEST_CASE("write_json then read_json round-trips and ends the file with a newlin
   const auto path = dir.path / "r.json";
   apes::io::write_json(path, j);
   CHECK(apes::io::read_json(path) == j);
-  const std::string text = slurp(path);
+  const std::string text = file_bytes(path);
   CHECK(text.back() == '\n');
   CHECK(text == j.dump(2) + "\n");
   apes::io::write_json(path, j, -1);
-  CHECK(slurp(path) == j.dump() + "\n");
+  CHECK(file_bytes(path) == j.dump() + "\n");
   CHECK(entries(dir.path) == 1);  // no temporary file left behind
 }
 
@@ -71,7 +71,7 @@ TEST_CASE("a write that fails part-way leaves the existing file intact") {
   apes::test::TempDir dir;
   const auto path = dir.path / "r.json";
   apes::io::write_json(path, {{"v", "old"}});
-  const std::string before = slurp(path);
+  const std::string before = file_bytes(path);
   // Limit the size of files this process may write, so the temporary file's write fails (EFBIG).
   const auto old_handler = ::signal(SIGXFSZ, SIG_IGN);
   rlimit old{};
@@ -89,7 +89,7 @@ TEST_CASE("a write that fails part-way leaves the existing file intact") {
   ::signal(SIGXFSZ, old_handler);
   CHECK_THAT(msg, Contains(path.string()));
   CHECK_THAT(msg, Contains("File too large"));
-  CHECK(slurp(path) == before);
+  CHECK(file_bytes(path) == before);
   CHECK(entries(dir.path) == 1);
 }
 
@@ -105,7 +105,7 @@ TEST_CASE("a rename over a folder fails and leaves the folder alone") {
     CHECK_THAT(std::string(e.what()), Contains(target.string()));
   }
   CHECK(fs::is_directory(target));
-  CHECK(slurp(target / "keep") == "k");
+  CHECK(file_bytes(target / "keep") == "k");
   CHECK(entries(dir.path) == 1);
 }
 

@@ -14,7 +14,7 @@
 #ifdef APES_CLI
 namespace {
 using apes::test::Run;
-Run cli(const std::string& args) { return apes::test::run_apes(APES_CLI, args); }
+using apes::test::cli;
 nlohmann::json read(const std::filesystem::path& p) { return apes::test::read_json(p); }
 std::filesystem::path scratch(const std::string& name) {
   return apes::test::scratch("bc-cli-" + name);

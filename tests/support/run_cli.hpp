@@ -14,6 +14,8 @@
 #include <string>
 #include <vector>
 
+#include "files.hpp"
+
 namespace apes::test {
 
 struct Run {
@@ -83,14 +85,6 @@ inline std::string quoted(const std::filesystem::path& p) {
   std::string s = "'";
   s.append(p.string()).append("'");  // (GCC 12 warns, falsely, about "'" + std::string&&)
   return s;
-}
-
-/// A file's bytes ("" when it cannot be read).
-inline std::string file_bytes(const std::filesystem::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
 }
 
 /// Checks that every file of folder `reference` has a byte-identical twin of the same name in

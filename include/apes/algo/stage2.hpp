@@ -164,71 +164,7 @@ class Stage2 {
 
   /// `stage1` is needed when the method reuses stage-1 modules (a prior or pi^L); else ignored.
   Stage2(const Stage2Config& config, const typename E::Task& task,
-         const Stage1Modules* stage1 = nullptr)
-      : config_(checked(config)),
-        task_(task),
-        horizon_(horizon_of(task)),
-        rng_(config.seed, 10),
-        collect_rng_(config.seed, 11),
-        replay_(static_cast<std::size_t>(config.replay_capacity)),
-        batch_(horizon_, config.action_clip, true),
-        pi_opt_(adam(config.pi_lr)),
-        alpha_opt_(adam(config.alpha_lr)) {
-    if constexpr (has_prior || reuse_low)
-      check(stage1 != nullptr, std::string("method ") + std::string(M::name) +
-                                   " reuses stage-1 modules: give the stage-1 run (--from)");
-    if (config.pretrained_high_level) {
-      check(!flat, std::string("method ") + std::string(M::name) +
-                       " has no high level to take from stage 1 (pretrained_high_level)");
-      check(stage1 != nullptr,
-            "pretrained_high_level reuses stage 1's pi^H: give the stage-1 run (--from)");
-    }
-    Rng init(config.seed, 12);
-    // Table 5's covariate-shift variant starts pi^H from stage 1's (and trains it); pi^H then
-    // has stage 1's sizes.
-    ModuleConfig high =
-        module(config.pretrained_high_level ? stage1->high_hidden : config.high_hidden);
-    if constexpr (flat) {
-      pi_flat_ = FlatPi(module(config.low_hidden, config.low_log_std_min, config.low_log_std_max),
-                        init, "pi");
-    } else {
-      ModuleConfig low =
-          reuse_low ? module(stage1->low_hidden, stage1->low_log_std_min, stage1->low_log_std_max)
-                    : module(config.low_hidden, config.low_log_std_min, config.low_log_std_max);
-      pi_ = Hier(high, low, init, "pi");
-      if (config.pretrained_high_level)
-        nn::load_parameters(stage1->checkpoint / "pi_h.params", pi_.high().all_parameters());
-      if constexpr (reuse_low)
-        nn::load_parameters(stage1->checkpoint / "pi_l.params", pi_.low().all_parameters());
-    }
-    if constexpr (has_prior) {
-      prior_ = PriorType(
-          module(stage1->prior_hidden),
-          module(stage1->prior_hidden, stage1->prior_log_std_min, stage1->prior_log_std_max), init,
-          std::string(M::name));
-      nn::load_parameters(stage1->checkpoint / (std::string(M::name) + ".params"),
-                          prior_.all_parameters());
-    }
-    critic_.emplace(static_cast<Index>(igf::input_size_v<CriticIgf, E>), d,
-                    algo::CriticConfig{to_index(config.critic_hidden), config.q_lr, config.tau,
-                                       config.q_grad_clip},
-                    init);
-    if constexpr (flat) {
-      trainable_ = pi_flat_.all_parameters();
-    } else if constexpr (reuse_low) {
-      trainable_ = pi_.high().all_parameters();
-    } else {
-      trainable_ = pi_.all_parameters();
-    }
-    log_alpha_ = nn::Parameter<Real>("log_alpha",
-                                     MatrixR::Constant(1, 1, Real(std::log(config.initial_alpha))));
-    alpha_params_ = {&log_alpha_};
-    target_entropy_ = config.target_entropy_per_dim * double(d);
-    batch_.template add_input<HighIgf>();
-    batch_.template add_input<LowIgf>();
-    if constexpr (has_prior) register_prior_inputs();
-    episode_.reserve(horizon_);
-  }
+         const Stage1Modules* stage1 = nullptr);
 
   Stage2(const Stage2&) = delete;
   Stage2& operator=(const Stage2&) = delete;
@@ -290,50 +226,7 @@ class Stage2 {
 
   /// One critic step, one policy step (and a temperature step for SAC methods), then the target
   /// critics move by tau.
-  const Stage2Losses& update() {
-    const std::size_t B = static_cast<std::size_t>(config_.batch_episodes);
-    sample_.resize(B);
-    replay_.sample(sample_, rng_);
-    batch_.assemble(replay_, sample_);
-    gather_episodes();
-    const MatrixR& x = batch_.template input<CriticIgf>();
-    const MatrixR& valid = batch_.valid();
-
-    // pi at every row (x_0 .. x_L of each episode): logits (and heads) on the policy tape.
-    tape_.clear();
-    nn::zero_grad(trainable_);
-    Forward f = policy_forward();
-    sample_latent_actions(f);
-
-    // --- critic ---------------------------------------------------------------------------
-    exec_a_ = batch_.targets().array().tanh().matrix();
-    concat_into(xa_, x, exec_a_);
-    auto tq = critic_->target_q(xa_);
-    q1_ = *tq[0];
-    q2_ = *tq[1];
-    critic_->latent_q(true, x, std::span<const MatrixR>(az_), lq_);
-    if constexpr (flat) {
-      value1_ = lq_[0];
-      value2_ = lq_[1];
-    } else {
-      value1_ = (weights_.array() * lq_[0].array()).rowwise().sum().matrix();
-      value2_ = (weights_.array() * lq_[1].array()).rowwise().sum().matrix();
-    }
-    log_ratio(f);
-    retrace_targets();
-    losses_.critic = critic_->update(xa_, y_, valid);
-    algo::check_finite("critic",
-                       {{"loss", losses_.critic},
-                        {"mean Retrace target", losses_.target_mean},
-                        {"gradient norm", critic_->last_grad_norm()}},
-                       step_name());
-
-    // --- policy ---------------------------------------------------------------------------
-    policy_step(f, x, valid);
-    critic_->update_targets();
-    ++updates_;
-    return losses_;
-  }
+  const Stage2Losses& update();
 
   // --- training loop ------------------------------------------------------------------------
 
@@ -346,113 +239,22 @@ class Stage2 {
   ///
   /// A non-finite loss or gradient norm stops training with an apes::Error naming the module
   /// (critic, pi, temperature), the losses and the update and env step.
-  void train(const Callback& callback = {}, const Checkpoint& checkpoint = {}) {
-    const auto start = std::chrono::steady_clock::now();
-    const double seconds_before = train_seconds_;
-    bool running = true;
-    auto report = [&] {
-      if (!callback) return;
-      Stage2Progress p;
-      p.env_steps = env_steps_;
-      p.total_env_steps = config_.env_steps;
-      p.updates = updates_;
-      p.episodes = episodes_;
-      p.seconds = running ? seconds_before + seconds_since(start) : train_seconds_;
-      p.train_return = recent_return();
-      p.eval_return = curve_.empty() ? NAN : curve_.back().second;
-      p.losses = &losses_;
-      callback(p);
-    };
-    auto after_step = [&] {
-      if (env_steps_ > config_.warmup_steps && !replay_.empty() &&
-          (env_steps_ - config_.warmup_steps) % config_.update_every == 0)
-        for (std::int64_t u = 0; u < config_.updates_per_round; ++u) update();
-      if (env_steps_ % config_.eval_every == 0)
-        curve_.emplace_back(
-            env_steps_,
-            evaluate(config_.curve_episodes, Rng(config_.seed, 20 + curve_.size())).mean());
-      if (env_steps_ % config_.log_every == 0) report();
-    };
-    const std::int64_t every = config_.checkpoint_every;
-    while (env_steps_ < config_.env_steps) {
-      const std::int64_t first = env_steps_;
-      collect_episode(after_step);
-      if (checkpoint && every > 0 &&
-          (env_steps_ / every != first / every || env_steps_ >= config_.env_steps)) {
-        train_seconds_ = seconds_before + seconds_since(start);
-        checkpoint();
-      }
-    }
-    if (curve_.empty() || curve_.back().first != env_steps_)
-      curve_.emplace_back(
-          env_steps_,
-          evaluate(config_.curve_episodes, Rng(config_.seed, 20 + curve_.size())).mean());
-    train_seconds_ = seconds_before + seconds_since(start);
-    running = false;
-    report();
-  }
+  void train(const Callback& callback = {}, const Checkpoint& checkpoint = {});
 
   // --- evaluation ---------------------------------------------------------------------------
 
   /// Returns of `episodes` evaluation episodes on the transfer task (sampled actions, or argmax z
   /// and the mean action with eval_deterministic).
-  ReturnStats evaluate(std::int64_t episodes, Rng rng) {
-    ReturnStats stats;
-    for (std::int64_t e = 0; e < episodes; ++e) {
-      E env;
-      env.set_task(task_);
-      data::Episode<E>& ep = eval_episode_;
-      ep.clear();
-      ep.observations.push_back(env.reset(rng));
-      ep.task = task_features(env);
-      RolloutResult r;
-      while (r.length < horizon_) {
-        const Action a = act(ep, config_.eval_deterministic, rng, nullptr);
-        const auto s = env.step(a);
-        ep.actions.push_back(a);
-        ep.observations.push_back(s.observation);
-        r.ret += static_cast<double>(s.reward);
-        ++r.length;
-        if (s.done()) break;
-      }
-      r.success = success_of(env);
-      stats.add(r);
-    }
-    return stats;
-  }
+  ReturnStats evaluate(std::int64_t episodes, Rng rng);
 
   /// The final evaluation (eval_episodes episodes) and the run's counters and curve.
-  Stage2Result result() {
-    const ReturnStats s = evaluate(config_.eval_episodes, Rng(config_.seed, 30));
-    Stage2Result r;
-    r.return_mean = s.mean();
-    r.return_std = s.stddev();
-    r.success_rate = s.success_rate();
-    r.eval_episodes = config_.eval_episodes;
-    r.env_steps = env_steps_;
-    r.updates = updates_;
-    r.episodes = episodes_;
-    r.train_seconds = train_seconds_;
-    r.curve = curve_;
-    return r;
-  }
+  Stage2Result result();
 
   // --- checkpoints --------------------------------------------------------------------------
 
   /// Writes the trained modules into `dir`: pi_h.params (and pi_l.params or pi.params when the
   /// method trains them) and the four critics (critic.params).
-  void save_checkpoint(const std::filesystem::path& dir) {
-    std::filesystem::create_directories(dir);
-    const nlohmann::json meta = {{"stage", 2}, {"method", std::string(M::name)}};
-    if constexpr (flat) {
-      nn::save_parameters(dir / "pi.params", pi_flat_.all_parameters(), meta);
-    } else {
-      nn::save_parameters(dir / "pi_h.params", pi_.high().all_parameters(), meta);
-      if constexpr (!reuse_low)
-        nn::save_parameters(dir / "pi_l.params", pi_.low().all_parameters(), meta);
-    }
-    nn::save_parameters(dir / "critic.params", critic_parameters(), meta);
-  }
+  void save_checkpoint(const std::filesystem::path& dir);
 
   /// The whole training state (algo/training_state.hpp): every network (the frozen reused modules
   /// too, so that a resumed run does not depend on the stage-1 files staying the same), every
@@ -609,8 +411,10 @@ class Stage2 {
            ")";
   }
 
+  // The prior-specific members are templates (P is always M::prior) so that the explicit
+  // instantiation of a method without such a prior does not instantiate them.
+  template <class P = typename M::prior>
   void register_prior_inputs() {
-    using P = typename M::prior;
     if constexpr (requires { typename P::flat; }) {
       batch_.template add_input<typename P::flat::igf>();
     } else {
@@ -624,93 +428,13 @@ class Stage2 {
 
   /// The action at the last step of `ep` (batch 1, tape-free); log mu of the stored (clipped)
   /// action into *log_mu when given.
-  Action act(const data::Episode<E>& ep, bool deterministic, Rng& rng, Real* log_mu) {
-    const std::size_t t = ep.actions.size();
-    constexpr auto hs = igf::input_size_v<HighIgf, E>;
-    xh1_.resize(1, static_cast<Index>(hs));
-    igf::Input<HighIgf, E>::write(t, ep.observations, ep.actions, ep.task,
-                                  std::span<Real>(xh1_.data(), hs));
-    std::array<Real, E::action_dim> u{};
-    const Tanh& dist = distribution();
-    const MatrixR* logits = nullptr;
-    const MatrixR* heads = nullptr;
-    if constexpr (flat) {
-      heads = &pi_flat_.forward(xh1_, flat_ws_);
-      for (Index j = 0; j < d; ++j) {
-        const Real mean = (*heads)(0, j);
-        const Real sigma = std::exp(dist.clip_log_std((*heads)(0, d + j)));
-        u[std::size_t(j)] = deterministic ? mean : mean + sigma * static_cast<Real>(rng.normal());
-      }
-    } else {
-      constexpr auto ls = igf::input_size_v<LowIgf, E>;
-      xl1_.resize(1, static_cast<Index>(ls));
-      igf::Input<LowIgf, E>::write(t, ep.observations, ep.actions, ep.task,
-                                   std::span<Real>(xl1_.data(), ls));
-      logits = &pi_.high().forward(xh1_, act_ws_.high);
-      heads = &pi_.low().forward(xl1_, act_ws_.low);
-      const Index z = deterministic ? Categorical<K>::mode(*logits, 0)
-                                    : Categorical<K>::sample(*logits, 0, rng);
-      sample_component(dist, *heads, 0, z, deterministic, rng, std::span<Real>(u));
-    }
-    const Action a = ActionMap<E>::to_env(std::span<const Real>(u));
-    if (log_mu) {
-      // The density of the action as stored (clipped before atanh), so that the ratio pi / mu
-      // of an update compares the same value.
-      std::array<Real, E::action_dim> uc{};
-      ActionMap<E>::target(a, config_.action_clip, std::span<Real>(uc));
-      if constexpr (flat) {
-        Real lp = 0;
-        const Real half_log_2pi = static_cast<Real>(0.5 * std::log(2 * std::numbers::pi));
-        for (Index j = 0; j < d; ++j) {
-          const Real lsd = dist.clip_log_std((*heads)(0, d + j));
-          const Real e = (uc[std::size_t(j)] - (*heads)(0, j)) * std::exp(-lsd);
-          lp +=
-              Real(-0.5) * e * e - lsd - half_log_2pi - dist::detail::log_dtanh(uc[std::size_t(j)]);
-        }
-        *log_mu = lp;
-      } else {
-        *log_mu =
-            mixture_log_prob_packed_row<Real>(dist, *logits, *heads, 0, std::span<const Real>(uc));
-      }
-    }
-    return a;
-  }
+  Action act(const data::Episode<E>& ep, bool deterministic, Rng& rng, Real* log_mu);
 
   // --- the update's pieces ------------------------------------------------------------------
 
-  void gather_episodes() {
-    const std::size_t B = sample_.size();
-    const Index T = static_cast<Index>(horizon_);
-    length_.resize(B);
-    terminated_.resize(Index(B));
-    reward_.setZero(Index(B), T);
-    log_mu_.setZero(Index(B), T);
-    for (std::size_t b = 0; b < B; ++b) {
-      const auto& ep = replay_[sample_[b]];
-      length_[b] = static_cast<Index>(ep.length());
-      terminated_(Index(b)) = ep.terminated;
-      for (std::size_t t = 0; t < ep.length(); ++t) {
-        reward_(Index(b), Index(t)) = ep.rewards[t];
-        log_mu_(Index(b), Index(t)) = ep.log_mu[t];
-      }
-    }
-  }
+  void gather_episodes();
 
-  Forward policy_forward() {
-    Forward f;
-    if constexpr (flat) {
-      f.heads = pi_flat_.forward(tape_, batch_.template input<HighIgf>());
-    } else {
-      f.logits = pi_.high().forward(tape_, batch_.template input<HighIgf>());
-      weights_ = ad::eval::softmax_rows(f.logits.value());
-      if constexpr (reuse_low) {
-        low_heads_ = pi_.low().forward(batch_.template input<LowIgf>(), low_ws_);  // frozen
-      } else {
-        f.heads = pi_.low().forward(tape_, batch_.template input<LowIgf>());
-      }
-    }
-    return f;
-  }
+  Forward policy_forward();
 
   const Tanh& distribution() const {
     if constexpr (flat) {
@@ -731,207 +455,24 @@ class Stage2 {
   }
 
   /// One action per latent and row: u_z = mu_z + sigma_z eps_z, a_z = tanh(u_z) (n x d each).
-  void sample_latent_actions(const Forward& f) {
-    const Index n = batch_.rows();
-    const Tanh& dist = distribution();
-    const std::size_t na = static_cast<std::size_t>(num_actions());
-    eps_.resize(na);
-    uz_.resize(na);
-    az_.resize(na);
-    for (std::size_t zi = 0; zi < na; ++zi) {
-      const Index z = static_cast<Index>(zi);
-      eps_[zi].resize(n, d);
-      uz_[zi].resize(n, d);
-      for (Index i = 0; i < n; ++i)
-        for (Index j = 0; j < d; ++j) {
-          const Real e = static_cast<Real>(rng_.normal());
-          const auto [mu, ls] = head(f, i, z, j);
-          eps_[zi](i, j) = e;
-          uz_[zi](i, j) = mu + std::exp(dist.clip_log_std(ls)) * e;
-        }
-      // Eigen's vectorised tanh, as the committed results were computed with.
-      az_[zi] = uz_[zi].array().tanh().matrix();
-    }
-  }
+  void sample_latent_actions(const Forward& f);
 
   /// log pi(a_t|x_t) - log mu(a_t|x_t) at the executed actions (B x T).
-  void log_ratio(const Forward& f) {
-    const Index B = Index(sample_.size()), T = Index(horizon_), S = T + 1;
-    const MatrixR& u = batch_.targets();
-    const Tanh& dist = distribution();
-    ratio_.setZero(B, T);
-    for (Index b = 0; b < B; ++b)
-      for (Index t = 0; t < length_[std::size_t(b)]; ++t) {
-        const Index row = b * S + t;
-        Real lp = 0;
-        if constexpr (flat) {
-          lp = dist.log_prob_row(f.heads.mean.value(), f.heads.log_std.value(), u, row);
-        } else if constexpr (reuse_low) {
-          lp = mixture_log_prob_packed_row<Real>(
-              dist, f.logits.value(), low_heads_, row,
-              std::span<const Real>(u.row(row).data(), std::size_t(d)));
-        } else {
-          packed_.resize(1, 2 * K * d);
-          packed_.leftCols(K * d) = f.heads.mean.value().row(row);
-          packed_.rightCols(K * d) = f.heads.log_std.value().row(row);
-          logit_row_ = f.logits.value().row(row);
-          lp = mixture_log_prob_packed_row<Real>(
-              dist, logit_row_, packed_, 0,
-              std::span<const Real>(u.row(row).data(), std::size_t(d)));
-        }
-        ratio_(b, t) = lp - log_mu_(b, t);
-      }
-  }
+  void log_ratio(const Forward& f);
 
-  void retrace_targets() {
-    const Index B = Index(sample_.size()), T = Index(horizon_), S = T + 1;
-    const Eigen::Map<const MatrixR> q1(q1_.data(), B, S), q2(q2_.data(), B, S);
-    in1_.reward = reward_;
-    in1_.q = q1.leftCols(T);
-    in1_.value = Eigen::Map<const MatrixR>(value1_.data(), B, S);
-    in1_.log_ratio = ratio_;
-    in1_.length = length_;
-    in1_.terminated = std::span<const bool>(terminated_.data(), std::size_t(terminated_.size()));
-    in2_.reward = reward_;
-    in2_.q = q2.leftCols(T);
-    in2_.value = Eigen::Map<const MatrixR>(value2_.data(), B, S);
-    in2_.log_ratio = ratio_;
-    in2_.length = in1_.length;
-    in2_.terminated = in1_.terminated;
-    algo::double_retrace_targets(in1_, in2_, config_.gamma, config_.retrace_lambda, targets_,
-                                 scratch_, traces_);
-    y_.setZero(B * S, 1);
-    Eigen::Map<MatrixR>(y_.data(), B, S).leftCols(T) = targets_;
-    double csum = 0, ysum = 0, steps = 0;
-    for (Index b = 0; b < B; ++b)
-      for (Index t = 0; t < length_[std::size_t(b)]; ++t) {
-        csum += config_.retrace_lambda > 0 ? traces_(b, t) / config_.retrace_lambda : 0;
-        ysum += targets_(b, t);
-        ++steps;
-      }
-    losses_.ratio_mean = csum / steps;
-    losses_.target_mean = ysum / steps;
-  }
+  void retrace_targets();
 
   /// The prior's tape-free latent logits (latent-level prior).
+  template <class P = typename M::prior>
   const MatrixR& prior_logits() {
-    using P = typename M::prior;
     return prior_.high().forward(batch_.template input<typename P::high::igf>(), prior_ws_);
   }
 
-  void policy_step(const Forward& f, const MatrixR& x, const MatrixR& valid) {
-    auto& t = tape_;
-    ad::Var<Real> loss;
-    if constexpr (level == KlLevel::z) {
-      // Q at each latent's (frozen) action: values only, the gradient flows through pi^H(z|x).
-      critic_->latent_q(false, x, std::span<const MatrixR>(az_), lq_);
-      qz_ = lq_[0].cwiseMin(lq_[1]);
-      const auto q = ad::softmax_rows(f.logits);
-      const auto logq = ad::log_softmax_rows(f.logits);
-      const auto expected_q = ad::masked_mean(ad::row_sum(q * policy_detail::view(t, qz_)), valid);
-      const auto kl_u = ad::masked_mean(ad::row_sum(q * logq), valid) + std::log(Real(K));
-      double w_u = config_.beta_u;
-      loss = -expected_q;
-      if constexpr (has_prior) {
-        const auto kl0 = ad::masked_mean(
-            Categorical<K>::kl(f.logits, policy_detail::view(t, prior_logits())), valid);
-        loss = loss + kl0 * Real(config_.beta_0);
-        losses_.kl_prior = kl0.value()(0, 0);
-      } else {
-        w_u += config_.beta_0;
-      }
-      loss = loss + kl_u * Real(w_u);
-      losses_.q_mean = expected_q.value()(0, 0);
-      losses_.kl_uniform = kl_u.value()(0, 0);
-    } else {
-      // Action level: reparameterised a_z, exact mixture densities.
-      const Real alpha = Real(this->alpha());
-      const Tanh& dist = distribution();
-      std::vector<ad::Var<Real>> terms, logps, qs, logp0s;
-      [[maybe_unused]] ad::Var<Real> l0, h0m, h0s;
-      if constexpr (has_prior) prior_forward(l0, h0m, h0s);
-      const auto xin = t.constant(x);
-      for (int zi = 0; zi < num_actions(); ++zi) {
-        const std::size_t z = static_cast<std::size_t>(zi);
-        ad::Var<Real> u;
-        if constexpr (flat) {
-          u = f.heads.mean +
-              ad::exp(dist.clip_log_std(f.heads.log_std)) * policy_detail::view(t, eps_[z]);
-        } else {
-          u = ad::slice_cols(f.heads.mean, Index(z) * d, d) +
-              ad::exp(dist.clip_log_std(ad::slice_cols(f.heads.log_std, Index(z) * d, d))) *
-                  policy_detail::view(t, eps_[z]);
-        }
-        const auto a = ad::tanh(u);
-        const auto qv = critic_->q_fixed(t, ad::concat_cols({xin, a}));
-        const auto qmin = ad::minimum(qv[0], qv[1]);
-        ad::Var<Real> logp;
-        if constexpr (flat) {
-          logp = dist.log_prob(f.heads.mean, f.heads.log_std, u);
-        } else {
-          logp = mixture_log_prob(dist, f.logits, f.heads, u);
-        }
-        ad::Var<Real> term;
-        if constexpr (sac) {
-          term = qmin - logp * alpha;
-        } else {
-          const auto kl_u = logp + Real(double(d) * std::numbers::ln2);
-          term = qmin - kl_u * Real(config_.beta_u);
-          if constexpr (has_prior) {
-            const auto logp0 = prior_log_prob(l0, h0m, h0s, u);
-            term = term - (logp - logp0) * Real(config_.beta_0);
-            logp0s.push_back(logp0);
-          }
-        }
-        terms.push_back(term);
-        logps.push_back(logp);
-        qs.push_back(qmin);
-      }
-      ad::Var<Real> objective, mean_logp, mean_q, mean_logp0;
-      if constexpr (flat) {
-        objective = ad::masked_mean(terms[0], valid);
-        mean_logp = ad::masked_mean(logps[0], valid);
-        mean_q = ad::masked_mean(qs[0], valid);
-      } else {
-        const auto q = ad::softmax_rows(f.logits);
-        objective = ad::masked_mean(ad::row_sum(q * ad::concat_cols(terms)), valid);
-        const auto qd = policy_detail::view(t, weights_);
-        mean_logp = ad::masked_mean(ad::row_sum(qd * ad::concat_cols(logps)), valid);
-        mean_q = ad::masked_mean(ad::row_sum(qd * ad::concat_cols(qs)), valid);
-        if constexpr (has_prior)
-          mean_logp0 = ad::masked_mean(ad::row_sum(qd * ad::concat_cols(logp0s)), valid);
-      }
-      loss = -objective;
-      const double lp = mean_logp.value()(0, 0);
-      losses_.q_mean = mean_q.value()(0, 0);
-      losses_.kl_uniform = lp + double(d) * std::numbers::ln2;
-      if constexpr (has_prior) losses_.kl_prior = lp - mean_logp0.value()(0, 0);
-      if constexpr (sac) {
-        log_alpha_.grad(0, 0) = Real(-(lp + target_entropy_));
-        algo::check_finite("temperature",
-                           {{"log alpha", double(log_alpha_.value(0, 0))},
-                            {"gradient", double(log_alpha_.grad(0, 0))}},
-                           step_name());
-        alpha_opt_.step(alpha_params_);
-        losses_.alpha = this->alpha();
-      }
-    }
-    t.backward(loss);
-    const double norm = config_.grad_clip > 0 ? nn::clip_grad_norm(trainable_, config_.grad_clip)
-                                              : nn::grad_norm(trainable_);
-    algo::check_finite("pi",
-                       {{"loss", double(loss.value()(0, 0))},
-                        {"q_mean", losses_.q_mean},
-                        {"kl_prior", losses_.kl_prior},
-                        {"kl_uniform", losses_.kl_uniform},
-                        {"gradient norm", norm}},
-                       step_name());
-    pi_opt_.step(trainable_);
-  }
+  void policy_step(const Forward& f, const MatrixR& x, const MatrixR& valid);
 
   /// The action-level prior's outputs on the tape (its parameters are frozen: never stepped).
+  template <class P = typename M::prior>
   void prior_forward(ad::Var<Real>& l0, ad::Var<Real>& mean, ad::Var<Real>& log_std) {
-    using P = typename M::prior;
     nn::zero_grad(prior_.all_parameters());
     if constexpr (requires { typename P::flat; }) {
       const auto h = prior_.net().forward(tape_, batch_.template input<typename P::flat::igf>());
@@ -945,9 +486,9 @@ class Stage2 {
       log_std = h.log_std;
     }
   }
+  template <class P = typename M::prior>
   ad::Var<Real> prior_log_prob(ad::Var<Real> l0, ad::Var<Real> mean, ad::Var<Real> log_std,
                                ad::Var<Real> u) {
-    using P = typename M::prior;
     if constexpr (requires { typename P::flat; }) {
       (void)l0;
       return prior_.net().distribution().log_prob(mean, log_std, u);
@@ -1026,5 +567,524 @@ class Stage2 {
   double train_seconds_ = 0;
   std::vector<std::pair<std::int64_t, double>> curve_;
 };
+
+// The heavy members are defined out of the class, so that they are not inline: an explicit
+// instantiation declaration (apes/methods/trainers.hpp, with APES_PRECOMPILED_TRAINERS) then
+// keeps their code out of every translation unit that uses a trainer the apes_trainers library
+// has compiled once.
+
+template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
+requires TaskEnvironment<E> && std::default_initializable<E>
+Stage2<E, PolicySpec, FlatSpec, M>::Stage2(const Stage2Config& config, const typename E::Task& task,
+                                           const Stage1Modules* stage1)
+    : config_(checked(config)),
+      task_(task),
+      horizon_(horizon_of(task)),
+      rng_(config.seed, 10),
+      collect_rng_(config.seed, 11),
+      replay_(static_cast<std::size_t>(config.replay_capacity)),
+      batch_(horizon_, config.action_clip, true),
+      pi_opt_(adam(config.pi_lr)),
+      alpha_opt_(adam(config.alpha_lr)) {
+  if constexpr (has_prior || reuse_low)
+    check(stage1 != nullptr, std::string("method ") + std::string(M::name) +
+                                 " reuses stage-1 modules: give the stage-1 run (--from)");
+  if (config.pretrained_high_level) {
+    check(!flat, std::string("method ") + std::string(M::name) +
+                     " has no high level to take from stage 1 (pretrained_high_level)");
+    check(stage1 != nullptr,
+          "pretrained_high_level reuses stage 1's pi^H: give the stage-1 run (--from)");
+  }
+  Rng init(config.seed, 12);
+  // Table 5's covariate-shift variant starts pi^H from stage 1's (and trains it); pi^H then
+  // has stage 1's sizes.
+  ModuleConfig high =
+      module(config.pretrained_high_level ? stage1->high_hidden : config.high_hidden);
+  if constexpr (flat) {
+    pi_flat_ = FlatPi(module(config.low_hidden, config.low_log_std_min, config.low_log_std_max),
+                      init, "pi");
+  } else {
+    ModuleConfig low =
+        reuse_low ? module(stage1->low_hidden, stage1->low_log_std_min, stage1->low_log_std_max)
+                  : module(config.low_hidden, config.low_log_std_min, config.low_log_std_max);
+    pi_ = Hier(high, low, init, "pi");
+    if (config.pretrained_high_level)
+      nn::load_parameters(stage1->checkpoint / "pi_h.params", pi_.high().all_parameters());
+    if constexpr (reuse_low)
+      nn::load_parameters(stage1->checkpoint / "pi_l.params", pi_.low().all_parameters());
+  }
+  if constexpr (has_prior) {
+    prior_ = PriorType(
+        module(stage1->prior_hidden),
+        module(stage1->prior_hidden, stage1->prior_log_std_min, stage1->prior_log_std_max), init,
+        std::string(M::name));
+    nn::load_parameters(stage1->checkpoint / (std::string(M::name) + ".params"),
+                        prior_.all_parameters());
+  }
+  critic_.emplace(static_cast<Index>(igf::input_size_v<CriticIgf, E>), d,
+                  algo::CriticConfig{to_index(config.critic_hidden), config.q_lr, config.tau,
+                                     config.q_grad_clip},
+                  init);
+  if constexpr (flat) {
+    trainable_ = pi_flat_.all_parameters();
+  } else if constexpr (reuse_low) {
+    trainable_ = pi_.high().all_parameters();
+  } else {
+    trainable_ = pi_.all_parameters();
+  }
+  log_alpha_ = nn::Parameter<Real>("log_alpha",
+                                   MatrixR::Constant(1, 1, Real(std::log(config.initial_alpha))));
+  alpha_params_ = {&log_alpha_};
+  target_entropy_ = config.target_entropy_per_dim * double(d);
+  batch_.template add_input<HighIgf>();
+  batch_.template add_input<LowIgf>();
+  if constexpr (has_prior) register_prior_inputs();
+  episode_.reserve(horizon_);
+}
+
+template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
+requires TaskEnvironment<E> && std::default_initializable<E>
+const Stage2Losses& Stage2<E, PolicySpec, FlatSpec, M>::update() {
+  const std::size_t B = static_cast<std::size_t>(config_.batch_episodes);
+  sample_.resize(B);
+  replay_.sample(sample_, rng_);
+  batch_.assemble(replay_, sample_);
+  gather_episodes();
+  const MatrixR& x = batch_.template input<CriticIgf>();
+  const MatrixR& valid = batch_.valid();
+
+  // pi at every row (x_0 .. x_L of each episode): logits (and heads) on the policy tape.
+  tape_.clear();
+  nn::zero_grad(trainable_);
+  Forward f = policy_forward();
+  sample_latent_actions(f);
+
+  // --- critic ---------------------------------------------------------------------------
+  exec_a_ = batch_.targets().array().tanh().matrix();
+  concat_into(xa_, x, exec_a_);
+  auto tq = critic_->target_q(xa_);
+  q1_ = *tq[0];
+  q2_ = *tq[1];
+  critic_->latent_q(true, x, std::span<const MatrixR>(az_), lq_);
+  if constexpr (flat) {
+    value1_ = lq_[0];
+    value2_ = lq_[1];
+  } else {
+    value1_ = (weights_.array() * lq_[0].array()).rowwise().sum().matrix();
+    value2_ = (weights_.array() * lq_[1].array()).rowwise().sum().matrix();
+  }
+  log_ratio(f);
+  retrace_targets();
+  losses_.critic = critic_->update(xa_, y_, valid);
+  algo::check_finite("critic",
+                     {{"loss", losses_.critic},
+                      {"mean Retrace target", losses_.target_mean},
+                      {"gradient norm", critic_->last_grad_norm()}},
+                     step_name());
+
+  // --- policy ---------------------------------------------------------------------------
+  policy_step(f, x, valid);
+  critic_->update_targets();
+  ++updates_;
+  return losses_;
+}
+
+template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
+requires TaskEnvironment<E> && std::default_initializable<E>
+void Stage2<E, PolicySpec, FlatSpec, M>::train(const Callback& callback,
+                                               const Checkpoint& checkpoint) {
+  const auto start = std::chrono::steady_clock::now();
+  const double seconds_before = train_seconds_;
+  bool running = true;
+  auto report = [&] {
+    if (!callback) return;
+    Stage2Progress p;
+    p.env_steps = env_steps_;
+    p.total_env_steps = config_.env_steps;
+    p.updates = updates_;
+    p.episodes = episodes_;
+    p.seconds = running ? seconds_before + seconds_since(start) : train_seconds_;
+    p.train_return = recent_return();
+    p.eval_return = curve_.empty() ? NAN : curve_.back().second;
+    p.losses = &losses_;
+    callback(p);
+  };
+  auto after_step = [&] {
+    if (env_steps_ > config_.warmup_steps && !replay_.empty() &&
+        (env_steps_ - config_.warmup_steps) % config_.update_every == 0)
+      for (std::int64_t u = 0; u < config_.updates_per_round; ++u) update();
+    if (env_steps_ % config_.eval_every == 0)
+      curve_.emplace_back(
+          env_steps_,
+          evaluate(config_.curve_episodes, Rng(config_.seed, 20 + curve_.size())).mean());
+    if (env_steps_ % config_.log_every == 0) report();
+  };
+  const std::int64_t every = config_.checkpoint_every;
+  while (env_steps_ < config_.env_steps) {
+    const std::int64_t first = env_steps_;
+    collect_episode(after_step);
+    if (checkpoint && every > 0 &&
+        (env_steps_ / every != first / every || env_steps_ >= config_.env_steps)) {
+      train_seconds_ = seconds_before + seconds_since(start);
+      checkpoint();
+    }
+  }
+  if (curve_.empty() || curve_.back().first != env_steps_)
+    curve_.emplace_back(
+        env_steps_, evaluate(config_.curve_episodes, Rng(config_.seed, 20 + curve_.size())).mean());
+  train_seconds_ = seconds_before + seconds_since(start);
+  running = false;
+  report();
+}
+
+template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
+requires TaskEnvironment<E> && std::default_initializable<E> ReturnStats
+Stage2<E, PolicySpec, FlatSpec, M>::evaluate(std::int64_t episodes, Rng rng) {
+  ReturnStats stats;
+  for (std::int64_t e = 0; e < episodes; ++e) {
+    E env;
+    env.set_task(task_);
+    data::Episode<E>& ep = eval_episode_;
+    ep.clear();
+    ep.observations.push_back(env.reset(rng));
+    ep.task = task_features(env);
+    RolloutResult r;
+    while (r.length < horizon_) {
+      const Action a = act(ep, config_.eval_deterministic, rng, nullptr);
+      const auto s = env.step(a);
+      ep.actions.push_back(a);
+      ep.observations.push_back(s.observation);
+      r.ret += static_cast<double>(s.reward);
+      ++r.length;
+      if (s.done()) break;
+    }
+    r.success = success_of(env);
+    stats.add(r);
+  }
+  return stats;
+}
+
+template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
+requires TaskEnvironment<E> && std::default_initializable<E> Stage2Result
+Stage2<E, PolicySpec, FlatSpec, M>::result() {
+  const ReturnStats s = evaluate(config_.eval_episodes, Rng(config_.seed, 30));
+  Stage2Result r;
+  r.return_mean = s.mean();
+  r.return_std = s.stddev();
+  r.success_rate = s.success_rate();
+  r.eval_episodes = config_.eval_episodes;
+  r.env_steps = env_steps_;
+  r.updates = updates_;
+  r.episodes = episodes_;
+  r.train_seconds = train_seconds_;
+  r.curve = curve_;
+  return r;
+}
+
+template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
+requires TaskEnvironment<E> && std::default_initializable<E>
+void Stage2<E, PolicySpec, FlatSpec, M>::save_checkpoint(const std::filesystem::path& dir) {
+  std::filesystem::create_directories(dir);
+  const nlohmann::json meta = {{"stage", 2}, {"method", std::string(M::name)}};
+  if constexpr (flat) {
+    nn::save_parameters(dir / "pi.params", pi_flat_.all_parameters(), meta);
+  } else {
+    nn::save_parameters(dir / "pi_h.params", pi_.high().all_parameters(), meta);
+    if constexpr (!reuse_low)
+      nn::save_parameters(dir / "pi_l.params", pi_.low().all_parameters(), meta);
+  }
+  nn::save_parameters(dir / "critic.params", critic_parameters(), meta);
+}
+
+template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
+requires TaskEnvironment<E> && std::default_initializable<E>
+auto Stage2<E, PolicySpec, FlatSpec, M>::act(const data::Episode<E>& ep, bool deterministic,
+                                             Rng& rng, Real* log_mu) -> Action {
+  const std::size_t t = ep.actions.size();
+  constexpr auto hs = igf::input_size_v<HighIgf, E>;
+  xh1_.resize(1, static_cast<Index>(hs));
+  igf::Input<HighIgf, E>::write(t, ep.observations, ep.actions, ep.task,
+                                std::span<Real>(xh1_.data(), hs));
+  std::array<Real, E::action_dim> u{};
+  const Tanh& dist = distribution();
+  const MatrixR* logits = nullptr;
+  const MatrixR* heads = nullptr;
+  if constexpr (flat) {
+    heads = &pi_flat_.forward(xh1_, flat_ws_);
+    for (Index j = 0; j < d; ++j) {
+      const Real mean = (*heads)(0, j);
+      const Real sigma = std::exp(dist.clip_log_std((*heads)(0, d + j)));
+      u[std::size_t(j)] = deterministic ? mean : mean + sigma * static_cast<Real>(rng.normal());
+    }
+  } else {
+    constexpr auto ls = igf::input_size_v<LowIgf, E>;
+    xl1_.resize(1, static_cast<Index>(ls));
+    igf::Input<LowIgf, E>::write(t, ep.observations, ep.actions, ep.task,
+                                 std::span<Real>(xl1_.data(), ls));
+    logits = &pi_.high().forward(xh1_, act_ws_.high);
+    heads = &pi_.low().forward(xl1_, act_ws_.low);
+    const Index z =
+        deterministic ? Categorical<K>::mode(*logits, 0) : Categorical<K>::sample(*logits, 0, rng);
+    sample_component(dist, *heads, 0, z, deterministic, rng, std::span<Real>(u));
+  }
+  const Action a = ActionMap<E>::to_env(std::span<const Real>(u));
+  if (log_mu) {
+    // The density of the action as stored (clipped before atanh), so that the ratio pi / mu
+    // of an update compares the same value.
+    std::array<Real, E::action_dim> uc{};
+    ActionMap<E>::target(a, config_.action_clip, std::span<Real>(uc));
+    if constexpr (flat) {
+      Real lp = 0;
+      const Real half_log_2pi = static_cast<Real>(0.5 * std::log(2 * std::numbers::pi));
+      for (Index j = 0; j < d; ++j) {
+        const Real lsd = dist.clip_log_std((*heads)(0, d + j));
+        const Real e = (uc[std::size_t(j)] - (*heads)(0, j)) * std::exp(-lsd);
+        lp += Real(-0.5) * e * e - lsd - half_log_2pi - dist::detail::log_dtanh(uc[std::size_t(j)]);
+      }
+      *log_mu = lp;
+    } else {
+      *log_mu =
+          mixture_log_prob_packed_row<Real>(dist, *logits, *heads, 0, std::span<const Real>(uc));
+    }
+  }
+  return a;
+}
+
+template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
+requires TaskEnvironment<E> && std::default_initializable<E>
+void Stage2<E, PolicySpec, FlatSpec, M>::gather_episodes() {
+  const std::size_t B = sample_.size();
+  const Index T = static_cast<Index>(horizon_);
+  length_.resize(B);
+  terminated_.resize(Index(B));
+  reward_.setZero(Index(B), T);
+  log_mu_.setZero(Index(B), T);
+  for (std::size_t b = 0; b < B; ++b) {
+    const auto& ep = replay_[sample_[b]];
+    length_[b] = static_cast<Index>(ep.length());
+    terminated_(Index(b)) = ep.terminated;
+    for (std::size_t t = 0; t < ep.length(); ++t) {
+      reward_(Index(b), Index(t)) = ep.rewards[t];
+      log_mu_(Index(b), Index(t)) = ep.log_mu[t];
+    }
+  }
+}
+
+template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
+requires TaskEnvironment<E> && std::default_initializable<E>
+auto Stage2<E, PolicySpec, FlatSpec, M>::policy_forward() -> Forward {
+  Forward f;
+  if constexpr (flat) {
+    f.heads = pi_flat_.forward(tape_, batch_.template input<HighIgf>());
+  } else {
+    f.logits = pi_.high().forward(tape_, batch_.template input<HighIgf>());
+    weights_ = ad::eval::softmax_rows(f.logits.value());
+    if constexpr (reuse_low) {
+      low_heads_ = pi_.low().forward(batch_.template input<LowIgf>(), low_ws_);  // frozen
+    } else {
+      f.heads = pi_.low().forward(tape_, batch_.template input<LowIgf>());
+    }
+  }
+  return f;
+}
+
+template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
+requires TaskEnvironment<E> && std::default_initializable<E>
+void Stage2<E, PolicySpec, FlatSpec, M>::sample_latent_actions(const Forward& f) {
+  const Index n = batch_.rows();
+  const Tanh& dist = distribution();
+  const std::size_t na = static_cast<std::size_t>(num_actions());
+  eps_.resize(na);
+  uz_.resize(na);
+  az_.resize(na);
+  for (std::size_t zi = 0; zi < na; ++zi) {
+    const Index z = static_cast<Index>(zi);
+    eps_[zi].resize(n, d);
+    uz_[zi].resize(n, d);
+    for (Index i = 0; i < n; ++i)
+      for (Index j = 0; j < d; ++j) {
+        const Real e = static_cast<Real>(rng_.normal());
+        const auto [mu, ls] = head(f, i, z, j);
+        eps_[zi](i, j) = e;
+        uz_[zi](i, j) = mu + std::exp(dist.clip_log_std(ls)) * e;
+      }
+    // Eigen's vectorised tanh, as the committed results were computed with.
+    az_[zi] = uz_[zi].array().tanh().matrix();
+  }
+}
+
+template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
+requires TaskEnvironment<E> && std::default_initializable<E>
+void Stage2<E, PolicySpec, FlatSpec, M>::log_ratio(const Forward& f) {
+  const Index B = Index(sample_.size()), T = Index(horizon_), S = T + 1;
+  const MatrixR& u = batch_.targets();
+  const Tanh& dist = distribution();
+  ratio_.setZero(B, T);
+  for (Index b = 0; b < B; ++b)
+    for (Index t = 0; t < length_[std::size_t(b)]; ++t) {
+      const Index row = b * S + t;
+      Real lp = 0;
+      if constexpr (flat) {
+        lp = dist.log_prob_row(f.heads.mean.value(), f.heads.log_std.value(), u, row);
+      } else if constexpr (reuse_low) {
+        lp = mixture_log_prob_packed_row<Real>(
+            dist, f.logits.value(), low_heads_, row,
+            std::span<const Real>(u.row(row).data(), std::size_t(d)));
+      } else {
+        packed_.resize(1, 2 * K * d);
+        packed_.leftCols(K * d) = f.heads.mean.value().row(row);
+        packed_.rightCols(K * d) = f.heads.log_std.value().row(row);
+        logit_row_ = f.logits.value().row(row);
+        lp = mixture_log_prob_packed_row<Real>(
+            dist, logit_row_, packed_, 0, std::span<const Real>(u.row(row).data(), std::size_t(d)));
+      }
+      ratio_(b, t) = lp - log_mu_(b, t);
+    }
+}
+
+template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
+requires TaskEnvironment<E> && std::default_initializable<E>
+void Stage2<E, PolicySpec, FlatSpec, M>::retrace_targets() {
+  const Index B = Index(sample_.size()), T = Index(horizon_), S = T + 1;
+  const Eigen::Map<const MatrixR> q1(q1_.data(), B, S), q2(q2_.data(), B, S);
+  in1_.reward = reward_;
+  in1_.q = q1.leftCols(T);
+  in1_.value = Eigen::Map<const MatrixR>(value1_.data(), B, S);
+  in1_.log_ratio = ratio_;
+  in1_.length = length_;
+  in1_.terminated = std::span<const bool>(terminated_.data(), std::size_t(terminated_.size()));
+  in2_.reward = reward_;
+  in2_.q = q2.leftCols(T);
+  in2_.value = Eigen::Map<const MatrixR>(value2_.data(), B, S);
+  in2_.log_ratio = ratio_;
+  in2_.length = in1_.length;
+  in2_.terminated = in1_.terminated;
+  algo::double_retrace_targets(in1_, in2_, config_.gamma, config_.retrace_lambda, targets_,
+                               scratch_, traces_);
+  y_.setZero(B * S, 1);
+  Eigen::Map<MatrixR>(y_.data(), B, S).leftCols(T) = targets_;
+  double csum = 0, ysum = 0, steps = 0;
+  for (Index b = 0; b < B; ++b)
+    for (Index t = 0; t < length_[std::size_t(b)]; ++t) {
+      csum += config_.retrace_lambda > 0 ? traces_(b, t) / config_.retrace_lambda : 0;
+      ysum += targets_(b, t);
+      ++steps;
+    }
+  losses_.ratio_mean = csum / steps;
+  losses_.target_mean = ysum / steps;
+}
+
+template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
+requires TaskEnvironment<E> && std::default_initializable<E>
+void Stage2<E, PolicySpec, FlatSpec, M>::policy_step(const Forward& f, const MatrixR& x,
+                                                     const MatrixR& valid) {
+  auto& t = tape_;
+  ad::Var<Real> loss;
+  if constexpr (level == KlLevel::z) {
+    // Q at each latent's (frozen) action: values only, the gradient flows through pi^H(z|x).
+    critic_->latent_q(false, x, std::span<const MatrixR>(az_), lq_);
+    qz_ = lq_[0].cwiseMin(lq_[1]);
+    const auto q = ad::softmax_rows(f.logits);
+    const auto logq = ad::log_softmax_rows(f.logits);
+    const auto expected_q = ad::masked_mean(ad::row_sum(q * policy_detail::view(t, qz_)), valid);
+    const auto kl_u = ad::masked_mean(ad::row_sum(q * logq), valid) + std::log(Real(K));
+    double w_u = config_.beta_u;
+    loss = -expected_q;
+    if constexpr (has_prior) {
+      const auto kl0 = ad::masked_mean(
+          Categorical<K>::kl(f.logits, policy_detail::view(t, prior_logits())), valid);
+      loss = loss + kl0 * Real(config_.beta_0);
+      losses_.kl_prior = kl0.value()(0, 0);
+    } else {
+      w_u += config_.beta_0;
+    }
+    loss = loss + kl_u * Real(w_u);
+    losses_.q_mean = expected_q.value()(0, 0);
+    losses_.kl_uniform = kl_u.value()(0, 0);
+  } else {
+    // Action level: reparameterised a_z, exact mixture densities.
+    const Real alpha = Real(this->alpha());
+    const Tanh& dist = distribution();
+    std::vector<ad::Var<Real>> terms, logps, qs, logp0s;
+    [[maybe_unused]] ad::Var<Real> l0, h0m, h0s;
+    if constexpr (has_prior) prior_forward(l0, h0m, h0s);
+    const auto xin = t.constant(x);
+    for (int zi = 0; zi < num_actions(); ++zi) {
+      const std::size_t z = static_cast<std::size_t>(zi);
+      ad::Var<Real> u;
+      if constexpr (flat) {
+        u = f.heads.mean +
+            ad::exp(dist.clip_log_std(f.heads.log_std)) * policy_detail::view(t, eps_[z]);
+      } else {
+        u = ad::slice_cols(f.heads.mean, Index(z) * d, d) +
+            ad::exp(dist.clip_log_std(ad::slice_cols(f.heads.log_std, Index(z) * d, d))) *
+                policy_detail::view(t, eps_[z]);
+      }
+      const auto a = ad::tanh(u);
+      const auto qv = critic_->q_fixed(t, ad::concat_cols({xin, a}));
+      const auto qmin = ad::minimum(qv[0], qv[1]);
+      ad::Var<Real> logp;
+      if constexpr (flat) {
+        logp = dist.log_prob(f.heads.mean, f.heads.log_std, u);
+      } else {
+        logp = mixture_log_prob(dist, f.logits, f.heads, u);
+      }
+      ad::Var<Real> term;
+      if constexpr (sac) {
+        term = qmin - logp * alpha;
+      } else {
+        const auto kl_u = logp + Real(double(d) * std::numbers::ln2);
+        term = qmin - kl_u * Real(config_.beta_u);
+        if constexpr (has_prior) {
+          const auto logp0 = prior_log_prob(l0, h0m, h0s, u);
+          term = term - (logp - logp0) * Real(config_.beta_0);
+          logp0s.push_back(logp0);
+        }
+      }
+      terms.push_back(term);
+      logps.push_back(logp);
+      qs.push_back(qmin);
+    }
+    ad::Var<Real> objective, mean_logp, mean_q, mean_logp0;
+    if constexpr (flat) {
+      objective = ad::masked_mean(terms[0], valid);
+      mean_logp = ad::masked_mean(logps[0], valid);
+      mean_q = ad::masked_mean(qs[0], valid);
+    } else {
+      const auto q = ad::softmax_rows(f.logits);
+      objective = ad::masked_mean(ad::row_sum(q * ad::concat_cols(terms)), valid);
+      const auto qd = policy_detail::view(t, weights_);
+      mean_logp = ad::masked_mean(ad::row_sum(qd * ad::concat_cols(logps)), valid);
+      mean_q = ad::masked_mean(ad::row_sum(qd * ad::concat_cols(qs)), valid);
+      if constexpr (has_prior)
+        mean_logp0 = ad::masked_mean(ad::row_sum(qd * ad::concat_cols(logp0s)), valid);
+    }
+    loss = -objective;
+    const double lp = mean_logp.value()(0, 0);
+    losses_.q_mean = mean_q.value()(0, 0);
+    losses_.kl_uniform = lp + double(d) * std::numbers::ln2;
+    if constexpr (has_prior) losses_.kl_prior = lp - mean_logp0.value()(0, 0);
+    if constexpr (sac) {
+      log_alpha_.grad(0, 0) = Real(-(lp + target_entropy_));
+      algo::check_finite("temperature",
+                         {{"log alpha", double(log_alpha_.value(0, 0))},
+                          {"gradient", double(log_alpha_.grad(0, 0))}},
+                         step_name());
+      alpha_opt_.step(alpha_params_);
+      losses_.alpha = this->alpha();
+    }
+  }
+  t.backward(loss);
+  const double norm = config_.grad_clip > 0 ? nn::clip_grad_norm(trainable_, config_.grad_clip)
+                                            : nn::grad_norm(trainable_);
+  algo::check_finite("pi",
+                     {{"loss", double(loss.value()(0, 0))},
+                      {"q_mean", losses_.q_mean},
+                      {"kl_prior", losses_.kl_prior},
+                      {"kl_uniform", losses_.kl_uniform},
+                      {"gradient norm", norm}},
+                     step_name());
+  pi_opt_.step(trainable_);
+}
 
 }  // namespace apes
