@@ -16,7 +16,7 @@
 #include "apes/methods/registry.hpp"
 
 #ifdef APES_PRECOMPILED_TRAINERS
-// The same lists as apes_stage1_priors and apes_trainer_groups in the top-level CMakeLists.txt: a
+// The same lists as apes_stage1_priors and apes_trainer_methods in the top-level CMakeLists.txt: a
 // trainer declared here and not compiled there is a link error; one compiled there and not declared
 // here is compiled again wherever it is used.
 #define APES_CORRIDOR_STAGE2(M) \
