@@ -93,13 +93,9 @@ void prior_row(Stage1& s1, const E::Task& task, int episodes, std::uint64_t seed
     row(Stage1::prior_names()[I], task, episodes, seed,
         [&](const auto& ep, bool det, apes::Rng& rng, std::span<Real> u) {
           input<typename P::Igf>(ep, xh);
-          const MatrixR& h = prior.net().forward(xh, ws);
-          const apes::Tanh& dist = prior.net().distribution();
-          for (std::size_t j = 0; j < d; ++j) {
-            const Real mean = h(0, Index(j));
-            const Real sigma = std::exp(dist.clip_log_std(h(0, Index(d + j))));
-            u[j] = det ? mean : mean + sigma * static_cast<Real>(rng.normal());
-          }
+          // A flat head (mean, then log-std) is a packed low level with one component.
+          apes::sample_component(prior.net().distribution(), prior.net().forward(xh, ws), 0, 0, det,
+                                 rng, u);
         });
   } else if constexpr (requires { prior.mixture(); }) {  // its own two levels
     typename P::Mixture::Workspace ws;
