@@ -72,26 +72,13 @@ endif()
 
 # --- apes_trainers: the common trainers, compiled once ------------------------------------------
 # Stage 1 of methods::Stage1Priors and stage 2 of every method on CorridorMaze, for the command, the
-# examples and the tests (apes/methods/trainers.hpp declares them). It is a build-time library
-# only: the installed toolkit stays header-only. All eleven trainers are one translation unit:
-# they share most of their code (the critic, the tape's operations, Eigen's kernels), which one
-# unit compiles once (76 s of CPU on the 2026-12-21 machine, against 274 s of wall time for three
-# units with a precompiled header; docs/performance.md, "Compile time").
+# examples and the tests: apes/methods/trainers.hpp lists them once, as definitions in
+# apps/trainers/corridor.cpp and as declarations everywhere else. It is a build-time library only:
+# the installed toolkit stays header-only. One translation unit (76 s of CPU on the 2026-12-21
+# machine, against 274 s of wall time for three units with a precompiled header;
+# docs/performance.md, "Compile time").
 if(APES_BUILD_EXAMPLES OR APES_BUILD_TESTS)
-  set(apes_stage1_priors Apes ApesH20 ApesH10 ApesH1 ApesS ApesH1KlA ApesH1Flat)
-  set(apes_trainer_methods Apes ApesH20 ApesH10 ApesH1 ApesS ApesNoPrior HierRecSac RecSac
-      ApesH1KlA ApesH1Flat)
-  list(JOIN apes_stage1_priors ", apes::methods::" apes_priors_joined)
-  string(CONCAT apes_trainers_text "#include \"apes/methods/trainers.hpp\"\n"
-         "template class apes::Stage1<apes::CorridorMaze<>, apes::methods::Policy, "
-         "apes::methods::${apes_priors_joined}>;\n")
-  foreach(m ${apes_trainer_methods})
-    string(APPEND apes_trainers_text "template class apes::Stage2<apes::CorridorMaze<>, "
-           "apes::methods::Policy, apes::methods::FlatPolicy, apes::methods::${m}>;\n")
-  endforeach()
-  file(CONFIGURE OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/trainers/corridor.cpp
-       CONTENT "${apes_trainers_text}")
-  add_library(apes_trainers STATIC ${CMAKE_CURRENT_BINARY_DIR}/trainers/corridor.cpp)
+  add_library(apes_trainers STATIC apps/trainers/corridor.cpp)
   target_link_libraries(apes_trainers PUBLIC apes::apes apes_build_flags)
   target_compile_definitions(apes_trainers PUBLIC APES_PRECOMPILED_TRAINERS=1)
 endif()

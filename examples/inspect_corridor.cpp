@@ -12,8 +12,12 @@
 //   - the corridor sequence of the first episodes ("0+ 0 1+": corridors entered, + when the
 //     traversal advanced the ordering);
 //   - for each hallway decision, grouped by how many corridors of the ordering were already done:
-//     pi^H's mass on the latents whose (mean) action enters each corridor, the minimum of the
-//     two target critics at those actions, and which corridor the agent entered next.
+//     pi^H's mass on the latents whose (mean) action enters each corridor, the same for the
+//     method's frozen prior pi^H_0 (with the stage-1 pi^L's actions; none for apes-no-prior), the
+//     minimum of the two target critics at those actions, which corridor the agent entered next,
+//     and the discounted return that followed each choice to the episode's end (no bootstrap at
+//     the time limit: a lower bound of what the critic estimates, exact when nothing is earned
+//     later), so that the critic's values can be checked against what the policy earns.
 // Results are reproducible from SEED.
 #include <algorithm>
 #include <array>
@@ -21,6 +25,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <functional>
+#include <memory>
 #include <string>
 #include <string_view>
 #include <type_traits>
@@ -53,9 +59,12 @@ std::size_t entered(const E& env, Real a) {
 
 struct Decisions {  // hallway decisions with `done` corridors of the ordering completed
   long count = 0;
-  std::array<double, C + 1> pi{}, q{}, next{};
+  std::array<double, C + 1> pi{}, prior{}, q{}, next{}, ret{};
   std::array<long, C + 1> q_count{};
 };
+
+/// The frozen prior's logits at step k of an episode, or false for a method without one.
+using PriorLogits = std::function<bool(const apes::data::Episode<E>&, std::size_t, MatrixR&)>;
 
 // Every method of SharedLowLevel has the same pi (methods::Policy) and critic types: the
 // inspection below is compiled once for all of them.
@@ -64,13 +73,15 @@ using Hier = Trainer::Hier;
 using HighIgf = Trainer::HighIgf;
 using LowIgf = Trainer::LowIgf;
 
-int report(Hier& pi, apes::algo::DoubleCritic<Real>& critic, std::size_t horizon,
-           std::string_view method, const std::string& task, int episodes, std::uint64_t seed) {
+int report(Hier& pi, apes::algo::DoubleCritic<Real>& critic, const PriorLogits& prior_logits,
+           std::size_t horizon, double gamma, std::string_view method, const std::string& task,
+           int episodes, std::uint64_t seed) {
   constexpr auto hs = apes::igf::input_size_v<HighIgf, E>;
   constexpr auto ls = apes::igf::input_size_v<LowIgf, E>;
   Hier::High::Workspace hws;
   Hier::Low::Workspace lws;
-  MatrixR xh(1, hs), xl(1, ls), xa(1, hs + 1), qz;
+  MatrixR xh(1, hs), xl(1, ls), xa(1, hs + 1), qz, l0;
+  bool has_prior = false;
   const apes::Tanh& dist = pi.distribution();
 
   std::vector<Decisions> by_done;
@@ -86,6 +97,12 @@ int report(Hier& pi, apes::algo::DoubleCritic<Real>& critic, std::size_t horizon
     double ret = 0;
     Decisions* pending = nullptr;
     std::size_t progress_before = 0;
+    struct Choice {
+      Decisions* group;
+      std::size_t step, corridor;
+    };
+    std::vector<Choice> choices;
+    std::vector<double> rewards;
     while (ep.actions.size() < horizon) {
       const std::size_t k = ep.actions.size();
       apes::igf::Input<HighIgf, E>::write(k, ep.observations, ep.actions, ep.task,
@@ -102,11 +119,15 @@ int report(Hier& pi, apes::algo::DoubleCritic<Real>& critic, std::size_t horizon
         ++dd.count;
         const Real mx = logits.maxCoeff();
         const double zsum = (logits.array() - mx).exp().sum();
+        has_prior = prior_logits(ep, k, l0);
+        const Real mx0 = has_prior ? l0.maxCoeff() : Real(0);
+        const double zsum0 = has_prior ? (l0.array() - mx0).exp().sum() : 1.0;
         for (Index z = 0; z < logits.cols(); ++z) {
           const Real u = heads(0, z);  // the mean's pre-squash value (action_dim 1)
           const Real a = apes::ActionMap<E>::to_env(std::span<const Real>(&u, 1))[0];
           const std::size_t c = entered(env, a);
           dd.pi[c] += std::exp(double(logits(0, z) - mx)) / zsum;
+          if (has_prior) dd.prior[c] += std::exp(double(l0(0, z) - mx0)) / zsum0;
           xa << xh, MatrixR::Constant(1, 1, std::tanh(u));
           critic.target_min(xa, qz);
           dd.q[c] += qz(0, 0);
@@ -121,6 +142,7 @@ int report(Hier& pi, apes::algo::DoubleCritic<Real>& critic, std::size_t horizon
       if (hallway) {
         const std::size_t c = entered(env, a[0]);
         pending->next[c] += 1;
+        choices.push_back({pending, k, c});
         if (c != kOther) {
           if (!seq.empty()) seq += ' ';
           seq += std::to_string(c);
@@ -131,6 +153,7 @@ int report(Hier& pi, apes::algo::DoubleCritic<Real>& critic, std::size_t horizon
       ep.actions.push_back(a);
       ep.observations.push_back(s.observation);
       ret += s.reward;
+      rewards.push_back(s.reward);
       if (env.in_hallway() && env.progress() > progress_before && !seq.empty() &&
           seq.back() != '+') {
         seq += '+';
@@ -138,6 +161,9 @@ int report(Hier& pi, apes::algo::DoubleCritic<Real>& critic, std::size_t horizon
       }
       if (s.done()) break;
     }
+    std::vector<double> to_go(rewards.size() + 1, 0.0);  // discounted, from each step on
+    for (std::size_t j = rewards.size(); j-- > 0;) to_go[j] = rewards[j] + gamma * to_go[j + 1];
+    for (const Choice& ch : choices) ch.group->ret[ch.corridor] += to_go[ch.step];
     apes::RolloutResult r;
     r.ret = ret;
     r.length = ep.actions.size();
@@ -147,13 +173,18 @@ int report(Hier& pi, apes::algo::DoubleCritic<Real>& critic, std::size_t horizon
   }
   std::printf("\n%s on %s, %d episodes: return %.2f +- %.2f\n\n", std::string(method).c_str(),
               task.c_str(), episodes, stats.mean(), stats.stddev());
-  std::printf("hallway decisions by corridors done (columns: corridor 0..%zu, then 'none')\n",
-              C - 1);
+  std::printf("hallway decisions by corridors done (columns: corridor 0..%zu, then 'none'; return:\n"
+              "the discounted return after entering it, to the episode's end, gamma %.3g)\n",
+              C - 1, gamma);
   for (std::size_t done = 0; done < by_done.size(); ++done) {
     const Decisions& d = by_done[done];
     if (d.count == 0) continue;
     std::printf("done %zu  (%ld decisions)\n  pi^H mass :", done, d.count);
     for (std::size_t c = 0; c <= C; ++c) std::printf(" %6.2f", d.pi[c] / double(d.count));
+    if (has_prior) {
+      std::printf("\n  prior mass:");
+      for (std::size_t c = 0; c <= C; ++c) std::printf(" %6.2f", d.prior[c] / double(d.count));
+    }
     std::printf("\n  Q (min)   :");
     for (std::size_t c = 0; c <= C; ++c)
       if (d.q_count[c])
@@ -162,6 +193,12 @@ int report(Hier& pi, apes::algo::DoubleCritic<Real>& critic, std::size_t horizon
         std::printf("      -");
     std::printf("\n  entered   :");
     for (std::size_t c = 0; c <= C; ++c) std::printf(" %6.2f", d.next[c] / double(d.count));
+    std::printf("\n  return    :");  // discounted, after entering that corridor
+    for (std::size_t c = 0; c <= C; ++c)
+      if (d.next[c] > 0)
+        std::printf(" %6.2f", d.ret[c] / d.next[c]);
+      else
+        std::printf("      -");
     std::printf("\n");
   }
   return 0;
@@ -180,7 +217,27 @@ int inspect(const fs::path& run, const apes::Stage2Config& cfg, const std::strin
     for (auto* p : t.critic().target(i).parameters()) q.push_back(p);
   }
   apes::nn::load_parameters(run / "checkpoint" / "critic.params", q);
-  return report(pi, t.critic(), t.horizon(), M::name, task, episodes, seed);
+  PriorLogits prior_logits = [](const apes::data::Episode<E>&, std::size_t, MatrixR&) {
+    return false;
+  };
+  if constexpr (methods::Transfer<E, M>::has_prior) {
+    auto& prior = t.prior();
+    using P = std::remove_reference_t<decltype(prior)>;
+    using PriorIgf = typename P::HighIgf;
+    // std::function wants a copyable target; the workspace is not, so the lambda shares it.
+    auto ws = std::make_shared<typename P::High::Workspace>();
+    prior_logits = [&prior, ws, x = MatrixR()](const apes::data::Episode<E>& ep, std::size_t k,
+                                               MatrixR& logits) mutable {
+      constexpr auto n = apes::igf::input_size_v<PriorIgf, E>;
+      x.resize(1, n);
+      apes::igf::Input<PriorIgf, E>::write(k, ep.observations, ep.actions, ep.task,
+                                           std::span<Real>(x.data(), n));
+      logits = prior.high().forward(x, *ws);
+      return true;
+    };
+  }
+  return report(pi, t.critic(), prior_logits, t.horizon(), cfg.gamma, M::name, task, episodes,
+                seed);
 }
 
 }  // namespace

@@ -117,6 +117,23 @@ TEST_CASE("the same seed gives the same stage-2 run, another seed another") {
   CHECK(a.second != other.second);
 }
 
+TEST_CASE("bootstrap_time_limit = false changes the critic's targets at time-limit ends") {
+  // semi-sparse-4's smoke episodes all end at the time limit, so every one of them bootstraps
+  // from V(x_L) by default and none does with the key off.
+  auto run = [](bool bootstrap) {
+    apes::Stage2Config c = apes::stage2_preset("smoke", "semi-sparse-4");
+    c.seed = 4;
+    c.bootstrap_time_limit = bootstrap;
+    apes::methods::Transfer<E, apes::methods::ApesH1> t(c, E::transfer_task("semi-sparse-4"),
+                                                        &stage1());
+    t.train();
+    return t.update().critic;
+  };
+  const double with = run(true), without = run(false);
+  CHECK(std::isfinite(without));
+  CHECK(with != without);
+}
+
 TEST_CASE("a batch with final rows holds x_L after each episode") {
   apes::data::EpisodeReplay<E> replay(4);
   apes::data::Episode<E> ep;

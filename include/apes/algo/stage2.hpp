@@ -181,6 +181,8 @@ class Stage2 {
   const nn::ParameterList<Real>& trainable() const { return trainable_; }
   Hier& policy() requires(!flat) { return pi_; }
   FlatPi& flat_policy() requires flat { return pi_flat_; }
+  /// The frozen prior pi_0 as stage 1 trained it (an empty stand-in for a method without one).
+  auto& prior() { return prior_; }
 
   // --- collection ---------------------------------------------------------------------------
 
@@ -810,12 +812,9 @@ auto Stage2<E, PolicySpec, FlatSpec, M>::act(const data::Episode<E>& ep, bool de
   const MatrixR* logits = nullptr;
   const MatrixR* heads = nullptr;
   if constexpr (flat) {
+    // A flat head is a packed low level with one component.
     heads = &pi_flat_.forward(xh1_, flat_ws_);
-    for (Index j = 0; j < d; ++j) {
-      const Real mean = (*heads)(0, j);
-      const Real sigma = std::exp(dist.clip_log_std((*heads)(0, d + j)));
-      u[std::size_t(j)] = deterministic ? mean : mean + sigma * static_cast<Real>(rng.normal());
-    }
+    sample_component(dist, *heads, 0, 0, deterministic, rng, std::span<Real>(u));
   } else {
     constexpr auto ls = igf::input_size_v<LowIgf, E>;
     xl1_.resize(1, static_cast<Index>(ls));
@@ -862,7 +861,7 @@ void Stage2<E, PolicySpec, FlatSpec, M>::gather_episodes() {
   for (std::size_t b = 0; b < B; ++b) {
     const auto& ep = replay_[sample_[b]];
     length_[b] = static_cast<Index>(ep.length());
-    terminated_(Index(b)) = ep.terminated;
+    terminated_(Index(b)) = ep.terminated || !config_.bootstrap_time_limit;
     for (std::size_t t = 0; t < ep.length(); ++t) {
       reward_(Index(b), Index(t)) = ep.rewards[t];
       log_mu_(Index(b), Index(t)) = ep.log_mu[t];

@@ -58,6 +58,8 @@ struct Stage2Config {
   double grad_clip = 0;                // global gradient-norm clip of pi, 0 = off (paper: none)
   double q_grad_clip = 0;              // global gradient-norm clip of both critics, 0 = off
   double action_clip = 0.999;          // |a| clip of stored actions before atanh
+  bool bootstrap_time_limit = true;    // a time-limit end bootstraps from V(x_L) (issue 5);
+                                       // false: it ends the return like a terminal state
 
   // --- evaluation and output ------------------------------------------------------------------
   std::int64_t eval_every = 5000;    // env steps between learning-curve evaluations

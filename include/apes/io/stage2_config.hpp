@@ -63,6 +63,8 @@ struct Stage2ConfigFile : Stage2Config {
               non_negative{}),
         field("action_clip", &C::action_clip, "|a| clip of stored actions before atanh",
               in_range(0.5, 0.999999)),
+        field("bootstrap_time_limit", &C::bootstrap_time_limit,
+              "a time-limit end bootstraps from V(x_L) (false: no bootstrap, as a terminal end)"),
         field("eval_every", &C::eval_every, "env steps between learning-curve points", positive{}),
         field("curve_episodes", &C::curve_episodes, "episodes per learning-curve point",
               positive{}),

@@ -1,10 +1,10 @@
 // The trainers that the build's apes_trainers library compiles once: stage 1 of
 // methods::Stage1Priors and stage 2 of every method of methods::All, on CorridorMaze with
 // methods::Policy. A target linked to apes_trainers is compiled with APES_PRECOMPILED_TRAINERS, and
-// the explicit instantiation declarations below then make it take these trainers' code from the
-// library instead of compiling it again (docs/performance.md, "Compile time"). Without the macro
-// (a project that includes the headers only) nothing changes: the trainers are instantiated
-// where they are used, as every other template.
+// the list below then becomes explicit instantiation declarations, which make it take these
+// trainers' code from the library instead of compiling it again (docs/performance.md, "Compile
+// time"). Without the macro (a project that includes the headers only) nothing changes: the
+// trainers are instantiated where they are used, as every other template.
 #pragma once
 
 #include <type_traits>
@@ -15,10 +15,15 @@
 #include "apes/methods/priors.hpp"
 #include "apes/methods/registry.hpp"
 
-#ifdef APES_PRECOMPILED_TRAINERS
-// The same lists as apes_stage1_priors and apes_trainer_methods in the top-level CMakeLists.txt: a
-// trainer declared here and not compiled there is a link error; one compiled there and not declared
-// here is compiled again wherever it is used.
+// One list serves both sides: the library's source (apps/trainers/corridor.cpp) defines
+// APES_TRAINERS_DEFINE before including this header, and the list below becomes the explicit
+// instantiation definitions; every other target of the build sees the same list as declarations.
+#if defined(APES_TRAINERS_DEFINE)
+#define APES_CORRIDOR_TRAINER template class
+#elif defined(APES_PRECOMPILED_TRAINERS)
+#define APES_CORRIDOR_TRAINER extern template class
+#endif
+#ifdef APES_CORRIDOR_TRAINER
 #define APES_CORRIDOR_STAGE2(M) \
   Stage2<CorridorMaze<>, methods::Policy, methods::FlatPolicy, methods::M>
 namespace apes {
@@ -27,20 +32,27 @@ static_assert(
         methods::trainer_for<Stage1, CorridorMaze<>, methods::Policy, methods::Stage1Priors>::type,
         Stage1<CorridorMaze<>, methods::Policy, methods::Apes, methods::ApesH20, methods::ApesH10,
                methods::ApesH1, methods::ApesS, methods::ApesH1KlA, methods::ApesH1Flat>>,
-    "the stage-1 trainer declared below is methods::Stage1Priors's");
-extern template class Stage1<CorridorMaze<>, methods::Policy, methods::Apes, methods::ApesH20,
-                             methods::ApesH10, methods::ApesH1, methods::ApesS, methods::ApesH1KlA,
-                             methods::ApesH1Flat>;
-extern template class APES_CORRIDOR_STAGE2(Apes);
-extern template class APES_CORRIDOR_STAGE2(ApesH20);
-extern template class APES_CORRIDOR_STAGE2(ApesH10);
-extern template class APES_CORRIDOR_STAGE2(ApesH1);
-extern template class APES_CORRIDOR_STAGE2(ApesS);
-extern template class APES_CORRIDOR_STAGE2(ApesNoPrior);
-extern template class APES_CORRIDOR_STAGE2(HierRecSac);
-extern template class APES_CORRIDOR_STAGE2(RecSac);
-extern template class APES_CORRIDOR_STAGE2(ApesH1KlA);
-extern template class APES_CORRIDOR_STAGE2(ApesH1Flat);
+    "the stage-1 trainer listed below is methods::Stage1Priors's");
+static_assert(std::is_same_v<methods::All,
+                             methods::List<methods::Apes, methods::ApesH20, methods::ApesH10,
+                                           methods::ApesH1, methods::ApesS, methods::ApesNoPrior,
+                                           methods::HierRecSac, methods::RecSac,
+                                           methods::ApesH1KlA, methods::ApesH1Flat>>,
+              "the stage-2 trainers listed below are methods::All's, in its order");
+APES_CORRIDOR_TRAINER Stage1<CorridorMaze<>, methods::Policy, methods::Apes, methods::ApesH20,
+                             methods::ApesH10, methods::ApesH1, methods::ApesS,
+                             methods::ApesH1KlA, methods::ApesH1Flat>;
+APES_CORRIDOR_TRAINER APES_CORRIDOR_STAGE2(Apes);
+APES_CORRIDOR_TRAINER APES_CORRIDOR_STAGE2(ApesH20);
+APES_CORRIDOR_TRAINER APES_CORRIDOR_STAGE2(ApesH10);
+APES_CORRIDOR_TRAINER APES_CORRIDOR_STAGE2(ApesH1);
+APES_CORRIDOR_TRAINER APES_CORRIDOR_STAGE2(ApesS);
+APES_CORRIDOR_TRAINER APES_CORRIDOR_STAGE2(ApesNoPrior);
+APES_CORRIDOR_TRAINER APES_CORRIDOR_STAGE2(HierRecSac);
+APES_CORRIDOR_TRAINER APES_CORRIDOR_STAGE2(RecSac);
+APES_CORRIDOR_TRAINER APES_CORRIDOR_STAGE2(ApesH1KlA);
+APES_CORRIDOR_TRAINER APES_CORRIDOR_STAGE2(ApesH1Flat);
 }  // namespace apes
 #undef APES_CORRIDOR_STAGE2
+#undef APES_CORRIDOR_TRAINER
 #endif
