@@ -102,10 +102,10 @@ class ReportTest(unittest.TestCase):
     def tearDown(self):
         shutil.rmtree(self.tmp)
 
-    def report(self, *dirs, prefix="t-"):
+    def report(self, *dirs, prefix="t-", extra=()):
         out = os.path.join(self.tmp, "report.md")
         r = run(REPORT, *dirs, "--out", out, "--plots", os.path.join(self.tmp, "plots"),
-                "--prefix", prefix, "--title", "Synthetic")
+                "--prefix", prefix, "--title", "Synthetic", *extra)
         self.assertEqual(r.returncode, 0, r.stderr)
         with open(out) as f:
             return f.read(), r.stderr
@@ -139,6 +139,25 @@ class ReportTest(unittest.TestCase):
                          ["1.20 ± 0.00 (3)", "0.26", "0.15 ± 0.04 (3)", "0.16"])
         self.assertEqual(self.row(text, "## Cost per run", "stage 1, corridor"),
                          ["3", "100 updates", "11"])
+
+    def test_a_tag_selects_its_runs_as_the_methods_runs(self):
+        # A variant of APES tagged "long" on semi-sparse-4 (folders apes@long), returns 7.0-7.4.
+        for s, v in zip(SEEDS, (7.0, 7.2, 7.4)):
+            write(os.path.join(self.sweep, "corridor", "semi-sparse-4", "apes@long", f"seed-{s}",
+                               "result.json"),
+                  {"env": "corridor", "task": "semi-sparse-4", "method": "apes", "seed": s,
+                   "preset": "quick", "return_mean": v, "env_steps": 4000, "wall_seconds": 9.0,
+                   "curve": [[4000, v]]})
+        text, _ = self.report(self.sweep)  # untagged: the tagged runs stay out of the tables
+        self.assertEqual(self.row(text, "## Table 2", "APES")[3], "6.00 ± 0.00 (3)")
+        text, _ = self.report(self.sweep, extra=("--tag", "long"))
+        self.assertIn("--tag long`", text)
+        # No tagged sparse-2 run: the tables have the semi-sparse-4 columns only.
+        self.assertNotIn("sparse-2: ours", text.split("## Table 2", 1)[1].split("\n## ", 1)[0])
+        apes = self.row(text, "## Table 2", "APES")
+        self.assertEqual(apes, ["7.20 ± 0.16 (3)", "7.03 ± 0.06", "+0.17"])
+        self.assertEqual(self.row(text, "## Table 2", "APES-H20")[0], "—")
+        self.assertIn("**holds**: APES ≥ 6.5 on semi-sparse-4", text)
 
     def test_each_trend_is_judged_from_the_numbers(self):
         text, _ = self.report(self.sweep)
