@@ -63,8 +63,8 @@ struct Decisions {  // hallway decisions with `done` corridors of the ordering c
   std::array<long, C + 1> q_count{};
 };
 
-/// The frozen prior's logits at step k of an episode, or false for a method without one.
-using PriorLogits = std::function<bool(const apes::data::Episode<E>&, std::size_t, MatrixR&)>;
+/// The frozen prior's logits at step k of an episode; empty for a method without a prior.
+using PriorLogits = std::function<void(const apes::data::Episode<E>&, std::size_t, MatrixR&)>;
 
 // Every method of SharedLowLevel has the same pi (methods::Policy) and critic types: the
 // inspection below is compiled once for all of them.
@@ -81,7 +81,7 @@ int report(Hier& pi, apes::algo::DoubleCritic<Real>& critic, const PriorLogits& 
   Hier::High::Workspace hws;
   Hier::Low::Workspace lws;
   MatrixR xh(1, hs), xl(1, ls), xa(1, hs + 1), qz, l0;
-  bool has_prior = false;
+  const bool has_prior = static_cast<bool>(prior_logits);
   const apes::Tanh& dist = pi.distribution();
 
   std::vector<Decisions> by_done;
@@ -117,17 +117,18 @@ int report(Hier& pi, apes::algo::DoubleCritic<Real>& critic, const PriorLogits& 
         if (by_done.size() <= done) by_done.resize(done + 1);
         Decisions& dd = by_done[done];
         ++dd.count;
-        const Real mx = logits.maxCoeff();
-        const double zsum = (logits.array() - mx).exp().sum();
-        has_prior = prior_logits(ep, k, l0);
-        const Real mx0 = has_prior ? l0.maxCoeff() : Real(0);
-        const double zsum0 = has_prior ? (l0.array() - mx0).exp().sum() : 1.0;
+        const MatrixR p = apes::Categorical<10>::probs(logits);
+        MatrixR p0;
+        if (has_prior) {
+          prior_logits(ep, k, l0);
+          p0 = apes::Categorical<10>::probs(l0);
+        }
         for (Index z = 0; z < logits.cols(); ++z) {
           const Real u = heads(0, z);  // the mean's pre-squash value (action_dim 1)
           const Real a = apes::ActionMap<E>::to_env(std::span<const Real>(&u, 1))[0];
           const std::size_t c = entered(env, a);
-          dd.pi[c] += std::exp(double(logits(0, z) - mx)) / zsum;
-          if (has_prior) dd.prior[c] += std::exp(double(l0(0, z) - mx0)) / zsum0;
+          dd.pi[c] += p(0, z);
+          if (has_prior) dd.prior[c] += p0(0, z);
           xa << xh, MatrixR::Constant(1, 1, std::tanh(u));
           critic.target_min(xa, qz);
           dd.q[c] += qz(0, 0);
@@ -217,9 +218,7 @@ int inspect(const fs::path& run, const apes::Stage2Config& cfg, const std::strin
     for (auto* p : t.critic().target(i).parameters()) q.push_back(p);
   }
   apes::nn::load_parameters(run / "checkpoint" / "critic.params", q);
-  PriorLogits prior_logits = [](const apes::data::Episode<E>&, std::size_t, MatrixR&) {
-    return false;
-  };
+  PriorLogits prior_logits;  // empty: no prior
   if constexpr (methods::Transfer<E, M>::has_prior) {
     auto& prior = t.prior();
     using P = std::remove_reference_t<decltype(prior)>;
@@ -233,7 +232,6 @@ int inspect(const fs::path& run, const apes::Stage2Config& cfg, const std::strin
       apes::igf::Input<PriorIgf, E>::write(k, ep.observations, ep.actions, ep.task,
                                            std::span<Real>(x.data(), n));
       logits = prior.high().forward(x, *ws);
-      return true;
     };
   }
   return report(pi, t.critic(), prior_logits, t.horizon(), cfg.gamma, M::name, task, episodes,
