@@ -2,11 +2,18 @@
 """Copies the small files of a sweep folder (what a report needs, no checkpoints or training
 state) into a results folder that can be committed, keeping the sweep's layout.
 
-    python3 tools/collect.py SWEEP_DIR RESULTS_DIR
+    python3 tools/collect.py SWEEP_DIR RESULTS_DIR [--stage1-checkpoints]
 
 Copies every finished run's result.json, config.json and run.json (and stage 1's attention.json),
 and the sweep's sweep-<name>.json and spec-<name>.json. A run without result.json is left out.
 Each file is written atomically; files of runs already in RESULTS_DIR are replaced by the sweep's.
+
+--stage1-checkpoints also copies each finished stage-1 run's checkpoint/ (the frozen modules that
+stage 2 reuses, about 1 MB per quick run; never the training state). A sweep folder started from
+such a results folder (cp -r RESULTS_DIR DIR; apes sweep SPEC --out DIR) then counts those
+stage-1 runs and the stage-2 runs trained from them as finished on any machine, and trains its
+new stage-2 runs from the same modules, although stage 1 itself is not bit-identical across CPUs
+(docs/reproduce.md).
 """
 import os
 import shutil
@@ -22,10 +29,26 @@ def copy(src, dst):
     os.replace(tmp, dst)
 
 
+def copy_folder(src, dst):
+    """Replaces dst by a copy of src (built beside it, then renamed), so that no file of an
+    earlier run's folder survives and an interrupted copy leaves dst as it was."""
+    tmp, old = dst + ".tmp", dst + ".old"
+    for d in (tmp, old):
+        shutil.rmtree(d, ignore_errors=True)
+    shutil.copytree(src, tmp)
+    if os.path.isdir(dst):
+        os.replace(dst, old)
+    os.replace(tmp, dst)
+    shutil.rmtree(old, ignore_errors=True)
+
+
 def main():
-    if len(sys.argv) != 3:
+    args = sys.argv[1:]
+    checkpoints = "--stage1-checkpoints" in args
+    args = [a for a in args if a != "--stage1-checkpoints"]
+    if len(args) != 2 or any(a.startswith("-") for a in args):
         sys.exit(__doc__)
-    src, dst = sys.argv[1], sys.argv[2]
+    src, dst = args
     if not os.path.isdir(src):
         sys.exit(f"collect: error: {src}: no such folder")
     runs = 0
@@ -40,6 +63,9 @@ def main():
         for f in KEEP:
             if f in files:
                 copy(os.path.join(root, f), os.path.join(dst, rel, f))
+        ckpt = os.path.join(root, "checkpoint")
+        if checkpoints and rel.split(os.sep)[0] == "bc" and os.path.isdir(ckpt):
+            copy_folder(ckpt, os.path.join(dst, rel, "checkpoint"))
         runs += 1
     print(f"collect: {runs} finished runs from {src} into {dst}")
 

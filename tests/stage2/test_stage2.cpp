@@ -119,7 +119,7 @@ TEST_CASE("the same seed gives the same stage-2 run, another seed another") {
 
 TEST_CASE("bootstrap_time_limit = false changes the critic's targets at time-limit ends") {
   // semi-sparse-4's smoke episodes all end at the time limit, so every one of them bootstraps
-  // from V(x_L) by default and none does with the key off.
+  // from V(x_L) with the key on and none does with it off (CorridorMaze's default).
   auto run = [](bool bootstrap) {
     apes::Stage2Config c = apes::stage2_preset("smoke", "semi-sparse-4");
     c.seed = 4;
@@ -132,6 +132,19 @@ TEST_CASE("bootstrap_time_limit = false changes the critic's targets at time-lim
   const double with = run(true), without = run(false);
   CHECK(std::isfinite(without));
   CHECK(with != without);
+}
+
+TEST_CASE("CorridorMaze's presets end the return at the time limit; Stack's bootstrap there") {
+  // docs/deviations.md: without the bootstrap APES reaches the paper's returns on CorridorMaze at
+  // its env-step budget, which the quick preset now gives every method.
+  for (const char* preset : {"paper", "quick", "smoke"}) {
+    for (const char* task : {"sparse-2", "semi-sparse-4"})
+      CHECK_FALSE(apes::stage2_preset(preset, task).bootstrap_time_limit);
+    CHECK(apes::stage2_preset(preset, "blocks-4").bootstrap_time_limit);
+  }
+  CHECK(apes::stage2_preset("quick", "sparse-2").env_steps == 150000);
+  CHECK(apes::stage2_preset("quick", "semi-sparse-4").env_steps == 150000);
+  CHECK(apes::stage2_preset("quick", "blocks-4").env_steps == 40000);
 }
 
 TEST_CASE("a batch with final rows holds x_L after each episode") {

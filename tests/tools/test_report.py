@@ -265,6 +265,24 @@ class CollectTest(unittest.TestCase):
                 with open(out) as f:
                     outs.append(f.read().split("\n", 3)[3])  # past the command line
             self.assertEqual(outs[0], outs[1])
+            # --stage1-checkpoints: stage 1's frozen modules too, never a training state, and
+            # an earlier collection's checkpoint files do not survive a new one.
+            stale = os.path.join(results, "bc", "corridor", "seed-0", "checkpoint", "old.params")
+            os.makedirs(os.path.dirname(stale))
+            with open(stale, "wb") as f:
+                f.write(b"old")
+            r = run(COLLECT, sweep, results, "--stage1-checkpoints")
+            self.assertEqual(r.returncode, 0, r.stderr)
+            kept = sorted(os.path.relpath(os.path.join(p, f), results)
+                          for p, _, fs in os.walk(results) for f in fs)
+            ckpts = [k for k in kept if "checkpoint" in k]
+            self.assertEqual(ckpts, [f"bc/corridor/seed-{s}/checkpoint/pi_l.params"
+                                     for s in sorted(SEEDS)])
+            with open(os.path.join(results, ckpts[0]), "rb") as f:
+                self.assertEqual(f.read(), b"\0" * 64)
+            self.assertFalse([k for k in kept if "/state/" in k], kept)
+            r = run(COLLECT, sweep, results, "--bogus")
+            self.assertNotEqual(r.returncode, 0)
             r = run(COLLECT, os.path.join(tmp, "nope"), results)
             self.assertNotEqual(r.returncode, 0)
             self.assertIn("nope: no such folder", r.stderr)

@@ -58,8 +58,9 @@ struct Stage2Config {
   double grad_clip = 0;                // global gradient-norm clip of pi, 0 = off (paper: none)
   double q_grad_clip = 0;              // global gradient-norm clip of both critics, 0 = off
   double action_clip = 0.999;          // |a| clip of stored actions before atanh
-  bool bootstrap_time_limit = true;    // a time-limit end bootstraps from V(x_L) (issue 5);
-                                       // false: it ends the return like a terminal state
+  bool bootstrap_time_limit = false;   // true: a time-limit end bootstraps from V(x_L) (issue 5,
+                                       // DESIGN.md); false: it ends the return like a terminal
+                                       // state, CorridorMaze's default (docs/deviations.md)
 
   // --- evaluation and output ------------------------------------------------------------------
   std::int64_t eval_every = 5000;    // env steps between learning-curve evaluations
@@ -104,6 +105,7 @@ inline Stage2Config stage2_preset(std::string_view name, std::string_view task,
     c.q_lr = 3e-5;
     c.beta_0 = 5e-2;
     c.beta_u = 5e-4;
+    c.bootstrap_time_limit = true;  // Stack's runs were measured with it (docs/deviations.md)
   } else if (task != "sparse-2") {
     throw Error("unknown transfer task '" + std::string(task) +
                     "'; valid tasks: sparse-2, semi-sparse-4 (corridor), blocks-4 (stack)",
@@ -114,11 +116,12 @@ inline Stage2Config stage2_preset(std::string_view name, std::string_view task,
     return c;
   }
   if (name == "quick") {
-    // About 40x fewer gradient steps than the paper's (docs/stage2.md): the critic's learning
-    // rate and the Q update rate are softlearning's defaults (3e-4, 5e-3) so that Q and its
-    // targets move within the budget; everything else as the paper, for every method alike.
+    // The paper's env-step budget of a method with a prior (1.5e5), for every method alike,
+    // with 4x fewer gradient steps of 8x smaller batches and (128, 128) networks
+    // (docs/stage2.md): the critic's learning rate and the Q update rate are softlearning's
+    // defaults (3e-4, 5e-3) so that Q and its targets move within the budget.
     c.preset = "quick";
-    c.env_steps = task == "sparse-2" ? 30000 : 15000;
+    c.env_steps = 150000;
     c.warmup_steps = 1000;
     c.update_every = 4;
     c.updates_per_round = 1;
@@ -129,7 +132,7 @@ inline Stage2Config stage2_preset(std::string_view name, std::string_view task,
     c.critic_hidden = {128, 128};
     c.q_lr = 3e-4;
     c.tau = 5e-3;
-    c.eval_every = 2500;
+    c.eval_every = 10000;
     c.curve_episodes = 20;
     c.log_every = 500;
     c.checkpoint_every = 2500;
