@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
-"""Copies the small files of a sweep folder (what a report needs, no checkpoints or training
-state) into a results folder that can be committed, keeping the sweep's layout.
+"""Copies the small files of a sweep folder (what a report needs; no training state, and no
+checkpoints unless --stage1-checkpoints) into a results folder that can be committed, keeping the
+sweep's layout.
 
     python3 tools/collect.py SWEEP_DIR RESULTS_DIR [--stage1-checkpoints]
 
