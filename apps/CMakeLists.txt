@@ -33,7 +33,12 @@ if(apes_cli_sources)
   target_precompile_headers(apes_cli PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp> <Eigen/Core>
                             <filesystem> <string> <vector>)
   if(TARGET apes_stack)
-    target_link_libraries(apes_cli PRIVATE apes::stack)
+    # The Stack domain's eleven trainers, compiled once beside the rest of the command
+    # (trainers/stack.hpp); bc_stack.cpp and transfer_stack.cpp see them as declarations.
+    add_library(apes_stack_trainers STATIC ${CMAKE_CURRENT_SOURCE_DIR}/trainers/stack.cpp)
+    target_link_libraries(apes_stack_trainers PUBLIC apes::stack apes_trainers apes_build_flags)
+    target_compile_definitions(apes_stack_trainers INTERFACE APES_PRECOMPILED_STACK_TRAINERS=1)
+    target_link_libraries(apes_cli PRIVATE apes::stack apes_stack_trainers)
     target_compile_definitions(apes_cli PRIVATE APES_CLI_WITH_STACK=1)
   endif()
   if(apes_cli_render)
@@ -41,5 +46,16 @@ if(apes_cli_sources)
     target_include_directories(apes_cli PRIVATE ${APES_STB_INCLUDE_DIR})
     target_link_libraries(apes_cli PRIVATE ${APES_STB_LIBRARY})
   endif()
+  # Unity groups: sources that share the same CLI11 and JSON code are compiled as one translation
+  # unit each, so that code is generated once per group instead of once per file; the rest stay
+  # single (docs/performance.md, "Compile time").
+  set_target_properties(apes_cli PROPERTIES UNITY_BUILD ON UNITY_BUILD_MODE GROUP)
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/apes/main.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/apes/run.cpp ${CMAKE_CURRENT_SOURCE_DIR}/apes/expert.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/apes/sweep.cpp PROPERTIES UNITY_GROUP glue)
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/apes/transfer.cpp
+    ${CMAKE_CURRENT_SOURCE_DIR}/apes/bc.cpp PROPERTIES UNITY_GROUP corridor)
+  set_source_files_properties(${apes_cli_stack_sources} ${apes_cli_render_sources}
+    PROPERTIES UNITY_GROUP stack)
   install(TARGETS apes_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endif()

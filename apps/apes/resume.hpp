@@ -19,6 +19,7 @@
 #include "apes/io/checkpoint.hpp"
 #include "apes/io/json_file.hpp"
 #include "command.hpp"
+#include "../trainers/state.hpp"
 
 #ifdef _OPENMP
 #include <omp.h>

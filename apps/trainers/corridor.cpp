@@ -1,8 +1,9 @@
 // The source of the build's apes_trainers library: the explicit instantiation definitions of the
 // trainers that apes/methods/trainers.hpp lists (stage 1 of methods::Stage1Priors and stage 2 of
-// every method on CorridorMaze). The command, the examples and the tests link the library and see
-// the same list as declarations, so each trainer is compiled once (docs/performance.md, "Compile
-// time"). All eleven are one translation unit: they share most of their code (the critic, the
-// tape's operations, Eigen's kernels), which one unit compiles once.
+// every method on CorridorMaze), and of their save_state() and load_state() for io's checkpoint
+// types (state.hpp). The command, the examples and the tests link the library and see the same
+// lists as declarations, so each trainer is compiled once (docs/performance.md, "Compile time").
+// All eleven are one translation unit: they share most of their code (the critic, the tape's
+// operations, Eigen's kernels), which one unit compiles once.
 #define APES_TRAINERS_DEFINE 1
-#include "apes/methods/trainers.hpp"
+#include "state.hpp"

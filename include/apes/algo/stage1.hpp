@@ -125,6 +125,9 @@ class Stage1 {
   using Checkpoint = std::function<void()>;
 
   explicit Stage1(const Stage1Config& config);
+  Stage1(const Stage1&) = delete;
+  Stage1& operator=(const Stage1&) = delete;
+  ~Stage1();
 
   const Stage1Config& config() const { return config_; }
   Policy& policy() { return policy_; }
@@ -198,41 +201,10 @@ class Stage1 {
   /// random streams, the replay, the counters and the training time so far. A trainer of the
   /// same configuration that load_state()s it continues bit-identically.
   template <algo::StateWriter W>
-  void save_state(W& w) {
-    nlohmann::json state = {{"updates", updates_},
-                            {"episodes", episodes_},
-                            {"train_seconds", train_seconds_},
-                            {"rng", algo::rng_to_json(rng_)},
-                            {"collect_rng", algo::rng_to_json(collect_rng_)}};
-    w.add_parameters("pi_h", policy_.high().all_parameters(), nlohmann::json::object());
-    w.add_parameters("pi_l", policy_.low().all_parameters(), nlohmann::json::object());
-    algo::save_adam(w, "adam-pi", policy_opt_, policy_.parameters(), state);
-    std::apply([&](auto&... slot) { (save_slot_state(w, slot, state), ...); }, priors_);
-    const auto replay = algo::replay_to_bytes(replay_);
-    w.add_bytes("replay", replay);
-    w.add_json("state", state);
-  }
+  void save_state(W& w);
   /// Restores what save_state() wrote (this trainer must have the saved run's configuration).
   template <algo::StateReader C>
-  void load_state(const C& ck) {
-    const nlohmann::json state = ck.read_json("state");
-    auto pi_h = policy_.high().all_parameters(), pi_l = policy_.low().all_parameters();
-    ck.load_parameters("pi_h", pi_h);
-    ck.load_parameters("pi_l", pi_l);
-    algo::load_adam(ck, "adam-pi", policy_opt_, policy_.parameters(), state);
-    std::apply([&](auto&... slot) { (load_slot_state(ck, slot, state), ...); }, priors_);
-    algo::replay_from_bytes(ck.read_bytes("replay"), replay_, "the saved replay");
-    try {
-      updates_ = state.at("updates").get<std::int64_t>();
-      episodes_ = state.at("episodes").get<std::int64_t>();
-      train_seconds_ = state.at("train_seconds").get<double>();
-    } catch (const nlohmann::json::exception& e) {
-      throw Error(std::string("the saved training state is malformed: ") + e.what(),
-                  "stage 1 state");
-    }
-    rng_ = algo::rng_from_json(state.at("rng"), "stage 1 state");
-    collect_rng_ = algo::rng_from_json(state.at("collect_rng"), "stage 1 state");
-  }
+  void load_state(const C& ck);
 
  private:
   template <class M>
@@ -481,7 +453,54 @@ class Stage1 {
 // The heavy members are defined out of the class, so that they are not inline: an explicit
 // instantiation declaration (apes/methods/trainers.hpp, with APES_PRECOMPILED_TRAINERS) then
 // keeps their code out of every translation unit that uses a trainer the apes_trainers library
-// has compiled once.
+// has compiled once. The destructor is declared for the same reason (an implicit one is inline).
+// save_state() and load_state() are member templates, which the class's instantiation leaves
+// out: the build instantiates them once for io's checkpoint types (apps/trainers/state.hpp).
+
+template <class E, class PolicySpec, Stage1Method... Methods>
+requires TaskEnvironment<E> && ExpertEnvironment<E> && std::default_initializable<E>
+Stage1<E, PolicySpec, Methods...>::~Stage1() = default;
+
+template <class E, class PolicySpec, Stage1Method... Methods>
+requires TaskEnvironment<E> && ExpertEnvironment<E> && std::default_initializable<E>
+template <algo::StateWriter W>
+void Stage1<E, PolicySpec, Methods...>::save_state(W& w) {
+  nlohmann::json state = {{"updates", updates_},
+                          {"episodes", episodes_},
+                          {"train_seconds", train_seconds_},
+                          {"rng", algo::rng_to_json(rng_)},
+                          {"collect_rng", algo::rng_to_json(collect_rng_)}};
+  w.add_parameters("pi_h", policy_.high().all_parameters(), nlohmann::json::object());
+  w.add_parameters("pi_l", policy_.low().all_parameters(), nlohmann::json::object());
+  algo::save_adam(w, "adam-pi", policy_opt_, policy_.parameters(), state);
+  std::apply([&](auto&... slot) { (save_slot_state(w, slot, state), ...); }, priors_);
+  const auto replay = algo::replay_to_bytes(replay_);
+  w.add_bytes("replay", replay);
+  w.add_json("state", state);
+}
+
+template <class E, class PolicySpec, Stage1Method... Methods>
+requires TaskEnvironment<E> && ExpertEnvironment<E> && std::default_initializable<E>
+template <algo::StateReader C>
+void Stage1<E, PolicySpec, Methods...>::load_state(const C& ck) {
+  const nlohmann::json state = ck.read_json("state");
+  auto pi_h = policy_.high().all_parameters(), pi_l = policy_.low().all_parameters();
+  ck.load_parameters("pi_h", pi_h);
+  ck.load_parameters("pi_l", pi_l);
+  algo::load_adam(ck, "adam-pi", policy_opt_, policy_.parameters(), state);
+  std::apply([&](auto&... slot) { (load_slot_state(ck, slot, state), ...); }, priors_);
+  algo::replay_from_bytes(ck.read_bytes("replay"), replay_, "the saved replay");
+  try {
+    updates_ = state.at("updates").get<std::int64_t>();
+    episodes_ = state.at("episodes").get<std::int64_t>();
+    train_seconds_ = state.at("train_seconds").get<double>();
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(std::string("the saved training state is malformed: ") + e.what(),
+                "stage 1 state");
+  }
+  rng_ = algo::rng_from_json(state.at("rng"), "stage 1 state");
+  collect_rng_ = algo::rng_from_json(state.at("collect_rng"), "stage 1 state");
+}
 
 template <class E, class PolicySpec, Stage1Method... Methods>
 requires TaskEnvironment<E> && ExpertEnvironment<E> && std::default_initializable<E>

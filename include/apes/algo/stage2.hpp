@@ -168,6 +168,7 @@ class Stage2 {
 
   Stage2(const Stage2&) = delete;
   Stage2& operator=(const Stage2&) = delete;
+  ~Stage2();
 
   const Stage2Config& config() const { return config_; }
   std::size_t horizon() const { return horizon_; }
@@ -264,72 +265,10 @@ class Stage2 {
   /// returns, the learning curve and the last losses. A trainer of the same configuration that
   /// load_state()s it continues bit-identically.
   template <algo::StateWriter W>
-  void save_state(W& w) {
-    nlohmann::json state = {
-        {"env_steps", env_steps_},        {"updates", updates_},
-        {"episodes", episodes_},          {"train_seconds", train_seconds_},
-        {"rng", algo::rng_to_json(rng_)}, {"collect_rng", algo::rng_to_json(collect_rng_)},
-        {"recent_next", recent_next_},    {"losses", losses_json()}};
-    nlohmann::json recent = nlohmann::json::array(), curve = nlohmann::json::array();
-    for (double r : recent_) recent.push_back(algo::exact(r));
-    for (const auto& [steps, ret] : curve_) curve.push_back({steps, algo::exact(ret)});
-    state["recent"] = recent;
-    state["curve"] = curve;
-    const nlohmann::json none = nlohmann::json::object();
-    w.add_parameters("pi", policy_parameters(), none);
-    if constexpr (has_prior) w.add_parameters("prior", prior_.all_parameters(), none);
-    w.add_parameters("critic", critic_parameters(), none);
-    w.add_parameters("log_alpha", alpha_params_, none);
-    algo::save_adam(w, "adam-pi", pi_opt_, trainable_, state);
-    algo::save_adam(w, "adam-alpha", alpha_opt_, alpha_params_, state);
-    algo::save_adam(w, "adam-critic", critic_->optimizer(), critic_->parameters(), state);
-    const auto replay = algo::replay_to_bytes(replay_);
-    w.add_bytes("replay", replay);
-    w.add_json("state", state);
-  }
+  void save_state(W& w);
   /// Restores what save_state() wrote (this trainer must have the saved run's configuration).
   template <algo::StateReader C>
-  void load_state(const C& ck) {
-    const nlohmann::json state = ck.read_json("state");
-    auto pi = policy_parameters(), q = critic_parameters();
-    ck.load_parameters("pi", pi);
-    if constexpr (has_prior) {
-      auto prior = prior_.all_parameters();
-      ck.load_parameters("prior", prior);
-    }
-    ck.load_parameters("critic", q);
-    ck.load_parameters("log_alpha", alpha_params_);
-    algo::load_adam(ck, "adam-pi", pi_opt_, trainable_, state);
-    algo::load_adam(ck, "adam-alpha", alpha_opt_, alpha_params_, state);
-    algo::load_adam(ck, "adam-critic", critic_->optimizer(), critic_->parameters(), state);
-    algo::replay_from_bytes(ck.read_bytes("replay"), replay_, "the saved replay");
-    try {
-      env_steps_ = state.at("env_steps").get<std::int64_t>();
-      updates_ = state.at("updates").get<std::int64_t>();
-      episodes_ = state.at("episodes").get<std::int64_t>();
-      train_seconds_ = state.at("train_seconds").get<double>();
-      rng_ = algo::rng_from_json(state.at("rng"), "stage 2 state");
-      collect_rng_ = algo::rng_from_json(state.at("collect_rng"), "stage 2 state");
-      const auto& recent = state.at("recent");
-      check(recent.size() == recent_.size(), "the saved recent returns have another length");
-      for (std::size_t i = 0; i < recent_.size(); ++i) recent_[i] = algo::exact_double(recent[i]);
-      recent_next_ = state.at("recent_next").get<std::size_t>();
-      curve_.clear();
-      for (const auto& point : state.at("curve"))
-        curve_.emplace_back(point.at(0).get<std::int64_t>(), algo::exact_double(point.at(1)));
-      const auto& l = state.at("losses");
-      losses_.critic = algo::exact_double(l.at("critic"));
-      losses_.q_mean = algo::exact_double(l.at("q_mean"));
-      losses_.kl_prior = algo::exact_double(l.at("kl_prior"));
-      losses_.kl_uniform = algo::exact_double(l.at("kl_uniform"));
-      losses_.alpha = algo::exact_double(l.at("alpha"));
-      losses_.ratio_mean = algo::exact_double(l.at("ratio_mean"));
-      losses_.target_mean = algo::exact_double(l.at("target_mean"));
-    } catch (const nlohmann::json::exception& e) {
-      throw Error(std::string("the saved training state is malformed: ") + e.what(),
-                  "stage 2 state");
-    }
-  }
+  void load_state(const C& ck);
 
  private:
   /// pi's values at every batch row; Var members are on tape_.
@@ -573,7 +512,85 @@ class Stage2 {
 // The heavy members are defined out of the class, so that they are not inline: an explicit
 // instantiation declaration (apes/methods/trainers.hpp, with APES_PRECOMPILED_TRAINERS) then
 // keeps their code out of every translation unit that uses a trainer the apes_trainers library
-// has compiled once.
+// has compiled once. The destructor is declared for the same reason (an implicit one is inline).
+// save_state() and load_state() are member templates, which the class's instantiation leaves
+// out: the build instantiates them once for io's checkpoint types (apps/trainers/state.hpp).
+
+template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
+requires TaskEnvironment<E> && std::default_initializable<E>
+Stage2<E, PolicySpec, FlatSpec, M>::~Stage2() = default;
+
+template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
+requires TaskEnvironment<E> && std::default_initializable<E>
+template <algo::StateWriter W>
+void Stage2<E, PolicySpec, FlatSpec, M>::save_state(W& w) {
+  nlohmann::json state = {
+      {"env_steps", env_steps_},        {"updates", updates_},
+      {"episodes", episodes_},          {"train_seconds", train_seconds_},
+      {"rng", algo::rng_to_json(rng_)}, {"collect_rng", algo::rng_to_json(collect_rng_)},
+      {"recent_next", recent_next_},    {"losses", losses_json()}};
+  nlohmann::json recent = nlohmann::json::array(), curve = nlohmann::json::array();
+  for (double r : recent_) recent.push_back(algo::exact(r));
+  for (const auto& [steps, ret] : curve_) curve.push_back({steps, algo::exact(ret)});
+  state["recent"] = recent;
+  state["curve"] = curve;
+  const nlohmann::json none = nlohmann::json::object();
+  w.add_parameters("pi", policy_parameters(), none);
+  if constexpr (has_prior) w.add_parameters("prior", prior_.all_parameters(), none);
+  w.add_parameters("critic", critic_parameters(), none);
+  w.add_parameters("log_alpha", alpha_params_, none);
+  algo::save_adam(w, "adam-pi", pi_opt_, trainable_, state);
+  algo::save_adam(w, "adam-alpha", alpha_opt_, alpha_params_, state);
+  algo::save_adam(w, "adam-critic", critic_->optimizer(), critic_->parameters(), state);
+  const auto replay = algo::replay_to_bytes(replay_);
+  w.add_bytes("replay", replay);
+  w.add_json("state", state);
+}
+
+template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
+requires TaskEnvironment<E> && std::default_initializable<E>
+template <algo::StateReader C>
+void Stage2<E, PolicySpec, FlatSpec, M>::load_state(const C& ck) {
+  const nlohmann::json state = ck.read_json("state");
+  auto pi = policy_parameters(), q = critic_parameters();
+  ck.load_parameters("pi", pi);
+  if constexpr (has_prior) {
+    auto prior = prior_.all_parameters();
+    ck.load_parameters("prior", prior);
+  }
+  ck.load_parameters("critic", q);
+  ck.load_parameters("log_alpha", alpha_params_);
+  algo::load_adam(ck, "adam-pi", pi_opt_, trainable_, state);
+  algo::load_adam(ck, "adam-alpha", alpha_opt_, alpha_params_, state);
+  algo::load_adam(ck, "adam-critic", critic_->optimizer(), critic_->parameters(), state);
+  algo::replay_from_bytes(ck.read_bytes("replay"), replay_, "the saved replay");
+  try {
+    env_steps_ = state.at("env_steps").get<std::int64_t>();
+    updates_ = state.at("updates").get<std::int64_t>();
+    episodes_ = state.at("episodes").get<std::int64_t>();
+    train_seconds_ = state.at("train_seconds").get<double>();
+    rng_ = algo::rng_from_json(state.at("rng"), "stage 2 state");
+    collect_rng_ = algo::rng_from_json(state.at("collect_rng"), "stage 2 state");
+    const auto& recent = state.at("recent");
+    check(recent.size() == recent_.size(), "the saved recent returns have another length");
+    for (std::size_t i = 0; i < recent_.size(); ++i) recent_[i] = algo::exact_double(recent[i]);
+    recent_next_ = state.at("recent_next").get<std::size_t>();
+    curve_.clear();
+    for (const auto& point : state.at("curve"))
+      curve_.emplace_back(point.at(0).get<std::int64_t>(), algo::exact_double(point.at(1)));
+    const auto& l = state.at("losses");
+    losses_.critic = algo::exact_double(l.at("critic"));
+    losses_.q_mean = algo::exact_double(l.at("q_mean"));
+    losses_.kl_prior = algo::exact_double(l.at("kl_prior"));
+    losses_.kl_uniform = algo::exact_double(l.at("kl_uniform"));
+    losses_.alpha = algo::exact_double(l.at("alpha"));
+    losses_.ratio_mean = algo::exact_double(l.at("ratio_mean"));
+    losses_.target_mean = algo::exact_double(l.at("target_mean"));
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(std::string("the saved training state is malformed: ") + e.what(),
+                "stage 2 state");
+  }
+}
 
 template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
 requires TaskEnvironment<E> && std::default_initializable<E>
