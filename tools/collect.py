@@ -16,6 +16,7 @@ stage-1 runs and the stage-2 runs trained from them as finished on any machine, 
 new stage-2 runs from the same modules, although stage 1 itself is not bit-identical across CPUs
 (docs/reproduce.md).
 """
+import argparse
 import os
 import shutil
 import sys
@@ -44,12 +45,15 @@ def copy_folder(src, dst):
 
 
 def main():
-    args = sys.argv[1:]
-    checkpoints = "--stage1-checkpoints" in args
-    args = [a for a in args if a != "--stage1-checkpoints"]
-    if len(args) != 2 or any(a.startswith("-") for a in args):
-        sys.exit(__doc__)
-    src, dst = args
+    ap = argparse.ArgumentParser(
+        prog="collect.py", description=__doc__.split("\n\n")[0],
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("sweep_dir", metavar="SWEEP_DIR", help="the folder an `apes sweep` wrote")
+    ap.add_argument("results_dir", metavar="RESULTS_DIR", help="the folder to commit")
+    ap.add_argument("--stage1-checkpoints", action="store_true",
+                    help="also copy each finished stage-1 run's checkpoint/ (about 1 MB each)")
+    a = ap.parse_args()
+    src, dst, checkpoints = a.sweep_dir, a.results_dir, a.stage1_checkpoints
     if not os.path.isdir(src):
         sys.exit(f"collect: error: {src}: no such folder")
     runs = 0
