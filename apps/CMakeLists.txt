@@ -46,10 +46,11 @@ if(apes_cli_sources)
     target_include_directories(apes_cli PRIVATE ${APES_STB_INCLUDE_DIR})
     target_link_libraries(apes_cli PRIVATE ${APES_STB_LIBRARY})
   endif()
-  # Unity groups: sources that share the same CLI11 and JSON code are compiled as one translation
-  # unit each, so that code is generated once per group instead of once per file; the rest stay
-  # single (docs/performance.md, "Compile time").
-  set_target_properties(apes_cli PROPERTIES UNITY_BUILD ON UNITY_BUILD_MODE GROUP)
+  # Unity groups (APES_UNITY_CLI): sources that share the same CLI11, JSON and checkpoint code are
+  # compiled as one translation unit per group, so that code is generated once per group instead
+  # of once per file; sac.cpp stays alone (docs/performance.md, "Compile time").
+  option(APES_UNITY_CLI "Compile the apes command's sources in three unity groups" ON)
+  set_target_properties(apes_cli PROPERTIES UNITY_BUILD ${APES_UNITY_CLI} UNITY_BUILD_MODE GROUP)
   set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/apes/main.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/apes/run.cpp ${CMAKE_CURRENT_SOURCE_DIR}/apes/expert.cpp
     ${CMAKE_CURRENT_SOURCE_DIR}/apes/sweep.cpp PROPERTIES UNITY_GROUP glue)
