@@ -1,7 +1,8 @@
 # The CLI tests run the built `apes` executable: its path is a compile definition, and the test
 # executable depends on it so that `cmake --build --target apes_test_cli` builds both.
 if(TARGET apes_cli)
-  target_compile_definitions(apes_test_cli PRIVATE APES_CLI="$<TARGET_FILE:apes_cli>")
+  target_compile_definitions(apes_test_cli PRIVATE APES_CLI="$<TARGET_FILE:apes_cli>"
+                             APES_SWEEPS_DIR="${PROJECT_SOURCE_DIR}/sweeps")
   add_dependencies(apes_test_cli apes_cli)
   # test_stack_cli.cpp needs the Stack subcommands (apes::stack and libstb-dev, apps/CMakeLists.txt).
   # test_stack_stages.cpp needs `apes bc` and `apes transfer` with --env stack (apes::stack).

@@ -332,6 +332,33 @@ TEST_CASE("two sweeps never run in one folder") {
   fs::remove_all(d);
 }
 
+#ifdef APES_SWEEPS_DIR
+TEST_CASE("every committed sweep spec (sweeps/*.json) is valid and lists its runs") {
+  // The specs are what users start the paper's tables with: a key a later change renamed, a method
+  // removed or an override the presets no longer take must fail here, not hours into a sweep.
+  const fs::path out = sweep_scratch("committed");
+  int specs = 0;
+  for (const auto& f : fs::directory_iterator(APES_SWEEPS_DIR)) {
+    if (f.path().extension() != ".json") continue;
+    std::ifstream in(f.path());
+    const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+#ifndef APES_CLI_WITH_STACK
+    if (has(text, "\"stack\"")) continue;  // the Stack domain is not built in
+#endif
+    INFO(f.path());
+    const auto r = cli("sweep " + quoted(f.path()) + " --out " + quoted(out) + " --dry-run");
+    INFO(r.out);
+    CHECK(r.code == 0);
+    CHECK(has(r.out, " runs; they run in "));
+    CHECK(!has(r.out, "finished "));  // an empty folder: every run is new
+    ++specs;
+  }
+  CHECK(specs >= 5);
+  CHECK(!fs::exists(out / "bc"));  // a dry run trains nothing
+  fs::remove_all(out);
+}
+#endif
+
 }  // namespace
 #endif
 
