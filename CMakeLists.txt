@@ -74,11 +74,12 @@ endif()
 # Stage 1 of methods::Stage1Priors and stage 2 of every method on CorridorMaze, for the command, the
 # examples and the tests: apes/methods/trainers.hpp lists them once, as definitions in
 # apps/trainers/corridor.cpp and as declarations everywhere else. It is a build-time library only:
-# the installed toolkit stays header-only. One translation unit (76 s of CPU on the 2026-12-21
-# machine, against 274 s of wall time for three units with a precompiled header;
-# docs/performance.md, "Compile time").
+# the installed toolkit stays header-only. One translation unit for the trainers (76 s of CPU on
+# the 2026-12-21 machine, against 274 s of wall time for three units with a precompiled header),
+# and one for the JSON file and config functions (apps/trainers/io.cpp), which compiles beside it
+# (docs/performance.md, "Compile time").
 if(APES_BUILD_EXAMPLES OR APES_BUILD_TESTS)
-  add_library(apes_trainers STATIC apps/trainers/corridor.cpp)
+  add_library(apes_trainers STATIC apps/trainers/corridor.cpp apps/trainers/io.cpp)
   target_link_libraries(apes_trainers PUBLIC apes::apes apes_build_flags)
   target_compile_definitions(apes_trainers PUBLIC APES_PRECOMPILED_TRAINERS=1)
 endif()

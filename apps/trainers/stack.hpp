@@ -14,19 +14,15 @@
 #include "apes/stack.hpp"
 #include "state.hpp"
 
-#define APES_STACK_STAGE1                                                                     \
-  Stage1<stack::Stack, methods::PolicyOfDepth<methods::kStackDepth>, methods::Apes,          \
+#define APES_STACK_STAGE1                                                                         \
+  Stage1<stack::Stack, methods::PolicyOfDepth<methods::kStackDepth>, methods::Apes,               \
          methods::ApesH20, methods::ApesH10, methods::ApesH1, methods::ApesS, methods::ApesH1KlA, \
          methods::ApesH1Flat>
-#define APES_STACK_STAGE2(M)                                                                \
-  Stage2<stack::Stack, methods::PolicyOfDepth<methods::kStackDepth>,                        \
+#define APES_STACK_STAGE2(M)                                         \
+  Stage2<stack::Stack, methods::PolicyOfDepth<methods::kStackDepth>, \
          methods::FlatPolicyOfDepth<methods::kStackDepth>, methods::M>
-#define APES_STACK_TRAINERS(X)                                                              \
-  X(APES_STACK_STAGE1)                                                                    \
-  X(APES_STACK_STAGE2(Apes)) X(APES_STACK_STAGE2(ApesH20)) X(APES_STACK_STAGE2(ApesH10))  \
-  X(APES_STACK_STAGE2(ApesH1)) X(APES_STACK_STAGE2(ApesS)) X(APES_STACK_STAGE2(ApesNoPrior)) \
-  X(APES_STACK_STAGE2(HierRecSac)) X(APES_STACK_STAGE2(RecSac))                           \
-  X(APES_STACK_STAGE2(ApesH1KlA)) X(APES_STACK_STAGE2(ApesH1Flat))
+#define APES_STACK_STAGE2_OF(M, X) X(APES_STACK_STAGE2(M))
+#define APES_STACK_TRAINERS(X) X(APES_STACK_STAGE1) APES_METHODS(APES_STACK_STAGE2_OF, X)
 #define APES_STACK_TRAINER_DEFINE(T) template class T;
 #define APES_STACK_TRAINER_DECLARE(T) extern template class T;
 

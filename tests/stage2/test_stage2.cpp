@@ -7,7 +7,9 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <string_view>
 #include <type_traits>
+#include <vector>
 
 #include "apes/algo.hpp"
 #include "apes/env/corridor_maze.hpp"
@@ -73,6 +75,18 @@ void smoke_all(apes::methods::List<M...>, const std::string& task) {
 }
 
 }  // namespace
+
+TEST_CASE("methods::All (made from APES_METHODS) is the paper's ten methods, in table order") {
+  namespace m = apes::methods;
+  STATIC_REQUIRE(
+      std::is_same_v<m::All,
+                     m::List<m::Apes, m::ApesH20, m::ApesH10, m::ApesH1, m::ApesS, m::ApesNoPrior,
+                             m::HierRecSac, m::RecSac, m::ApesH1KlA, m::ApesH1Flat>>);
+  const std::vector<std::string_view> expected{
+      "apes",          "apes-h20",     "apes-h10", "apes-h1",      "apes-s",
+      "apes-no-prior", "hier-rec-sac", "rec-sac",  "apes-h1-kl-a", "apes-h1-flat"};
+  CHECK(m::names(m::All{}) == expected);
+}
 
 TEST_CASE("every method of the paper runs stage 2 on the smoke preset") {
   smoke_all(apes::methods::All{}, "sparse-2");

@@ -33,7 +33,10 @@ inline void write_file_atomically(const std::filesystem::path& path,
   if (!path.has_filename()) throw Error("cannot write a file to a folder path", where);
   const fs::path dir = path.has_parent_path() ? path.parent_path() : fs::path(".");
 
-  std::string stem = "." + path.filename().string() + ".tmp-";
+  // Appended, not `"." + std::string&&`, about which GCC 12 warns falsely (-Wrestrict).
+  std::string stem = ".";
+  stem += path.filename().string();
+  stem += ".tmp-";
 #ifdef APES_HAVE_UNISTD
   stem += std::to_string(static_cast<long long>(::getpid())) + "-";
 #endif

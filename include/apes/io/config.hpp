@@ -864,3 +864,25 @@ void describe_into(const T& cfg, const std::string& path, auto& rows) {
 }  // namespace detail
 
 }  // namespace apes::io
+
+// APES_IO_PRECOMPILED_CONFIG(T): in this project's own build (APES_PRECOMPILED_TRAINERS, see
+// apes/methods/trainers.hpp), the explicit instantiations of the functions above for a config
+// struct T that many units read and write (Stage1ConfigFile, Stage2ConfigFile): definitions in the
+// apes_trainers library (apps/trainers/io.cpp, which defines APES_IO_DEFINE), declarations
+// everywhere else, so that the binder's code for T is compiled once. Nothing in a project that
+// includes the headers only.
+#define APES_IO_CONFIG_FUNCTIONS(KEYWORD, T)                                           \
+  KEYWORD nlohmann::json to_json<T>(const T&);                                         \
+  KEYWORD void from_json<T>(const nlohmann::json&, T&, std::string_view);              \
+  KEYWORD void load_config<T>(const std::filesystem::path&, T&);                       \
+  KEYWORD void save_config<T>(const std::filesystem::path&, const T&, int);            \
+  KEYWORD void set_override<T>(T&, std::string_view, std::string_view);                \
+  KEYWORD void apply_overrides<T>(T&, std::span<const std::string>, std::string_view); \
+  KEYWORD std::vector<KeyDoc> describe<T>(const T&);
+#if defined(APES_IO_DEFINE)
+#define APES_IO_PRECOMPILED_CONFIG(T) APES_IO_CONFIG_FUNCTIONS(template, T)
+#elif defined(APES_PRECOMPILED_TRAINERS)
+#define APES_IO_PRECOMPILED_CONFIG(T) APES_IO_CONFIG_FUNCTIONS(extern template, T)
+#else
+#define APES_IO_PRECOMPILED_CONFIG(T)
+#endif

@@ -23,6 +23,21 @@
 #include "apes/core/file.hpp"
 #include "apes/core/hash.hpp"
 
+// The four file functions at the end (parse_json, read_json, json_text, write_json) are inline in a
+// project that includes the headers only. In this project's own build (APES_PRECOMPILED_TRAINERS,
+// see apes/methods/trainers.hpp) the apes_trainers library compiles them once
+// (apps/trainers/io.cpp, which defines APES_IO_DEFINE) and every other unit sees declarations:
+// nlohmann's parser and serialiser cost about 3 s of CPU in each unit that compiles them
+// (docs/performance.md, "Compile time").
+#if defined(APES_IO_DEFINE)
+#define APES_IO_FUNCTION
+#elif defined(APES_PRECOMPILED_TRAINERS)
+#define APES_IO_FUNCTION
+#define APES_IO_DECLARATIONS_ONLY 1
+#else
+#define APES_IO_FUNCTION inline
+#endif
+
 namespace apes::io {
 
 /// How deeply parse_json lets objects and arrays nest. Every apes file nests a few levels; the
@@ -142,7 +157,25 @@ class DuplicateKeyCheck {
 /// Parses JSON text strictly. `where` names the source (a file) in error messages. Malformed text
 /// is an apes::InputError giving the line and column; text that ends early says so; a duplicate
 /// key names its dotted path; objects and arrays may nest kMaxJsonDepth levels.
-inline nlohmann::json parse_json(std::string_view text, std::string_view where) {
+APES_IO_FUNCTION nlohmann::json parse_json(std::string_view text, std::string_view where);
+
+/// Reads and parses a JSON file; see parse_json. A missing or unreadable file is an
+/// apes::InputError naming the file.
+APES_IO_FUNCTION nlohmann::json read_json(const std::filesystem::path& path);
+
+/// The text write_json writes: `json.dump(indent)` plus a final newline (indent < 0: one line).
+/// Invalid UTF-8 in a string is an apes::Error naming `where`.
+APES_IO_FUNCTION std::string json_text(const nlohmann::json& json, int indent,
+                                       std::string_view where);
+
+/// Writes `json` to `path` atomically (temporary file in the same folder, flush, fsync, rename).
+/// On any failure an apes::Error names the path and the system error, and an existing file at
+/// `path` is left as it was.
+APES_IO_FUNCTION void write_json(const std::filesystem::path& path, const nlohmann::json& json,
+                                 int indent = 2);
+
+#ifndef APES_IO_DECLARATIONS_ONLY
+APES_IO_FUNCTION nlohmann::json parse_json(std::string_view text, std::string_view where) {
   const std::string place(where);
   if (text.find_first_not_of(" \t\r\n") == std::string_view::npos)
     throw InputError(text.empty() ? "the file is empty, expected JSON"
@@ -171,9 +204,7 @@ inline nlohmann::json parse_json(std::string_view text, std::string_view where) 
   }
 }
 
-/// Reads and parses a JSON file; see parse_json. A missing or unreadable file is an
-/// apes::InputError naming the file.
-inline nlohmann::json read_json(const std::filesystem::path& path) {
+APES_IO_FUNCTION nlohmann::json read_json(const std::filesystem::path& path) {
   std::error_code ec;
   const auto status = std::filesystem::status(path, ec);
   if (!std::filesystem::exists(status)) throw InputError("no such file", path.string());
@@ -184,9 +215,8 @@ inline nlohmann::json read_json(const std::filesystem::path& path) {
                     path.string());
 }
 
-/// The text write_json writes: `json.dump(indent)` plus a final newline (indent < 0: one line).
-/// Invalid UTF-8 in a string is an apes::Error naming `where`.
-inline std::string json_text(const nlohmann::json& json, int indent, std::string_view where) {
+APES_IO_FUNCTION std::string json_text(const nlohmann::json& json, int indent,
+                                       std::string_view where) {
   try {
     std::string text = json.dump(indent);
     text += '\n';
@@ -196,14 +226,13 @@ inline std::string json_text(const nlohmann::json& json, int indent, std::string
   }
 }
 
-/// Writes `json` to `path` atomically (temporary file in the same folder, flush, fsync, rename).
-/// On any failure an apes::Error names the path and the system error, and an existing file at
-/// `path` is left as it was.
-inline void write_json(const std::filesystem::path& path, const nlohmann::json& json,
-                       int indent = 2) {
+APES_IO_FUNCTION void write_json(const std::filesystem::path& path, const nlohmann::json& json,
+                                 int indent) {
   const std::string text = json_text(json, indent, path.string());
   apes::write_file_atomically(
       path, std::span(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()));
 }
+
+#endif  // APES_IO_DECLARATIONS_ONLY
 
 }  // namespace apes::io

@@ -82,4 +82,6 @@ struct Stage1ConfigFile : Stage1Config {
   }
 };
 
+APES_IO_PRECOMPILED_CONFIG(Stage1ConfigFile)
+
 }  // namespace apes::io

@@ -80,4 +80,6 @@ struct Stage2ConfigFile : Stage2Config {
   }
 };
 
+APES_IO_PRECOMPILED_CONFIG(Stage2ConfigFile)
+
 }  // namespace apes::io

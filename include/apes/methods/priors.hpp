@@ -132,8 +132,26 @@ struct List {
 
 /// The priors stage 1 trains in one run, in the order of result.json.
 using Stage1Priors = List<Apes, ApesH20, ApesH10, ApesH1, ApesS, ApesH1KlA, ApesH1Flat>;
-/// Every method of the paper (Tables 2 and 3), in the order of Table 2 then Table 3.
-using All = List<Apes, ApesH20, ApesH10, ApesH1, ApesS, ApesNoPrior, HierRecSac, RecSac, ApesH1KlA,
-                 ApesH1Flat>;
+
+/// Every method of the paper (Tables 2 and 3), in the order of Table 2 then Table 3, as an X-macro:
+/// APES_METHODS(X, ...) expands to X(Apes, ...) X(ApesH20, ...) ..., the extra arguments passed on.
+/// methods::All below and the build's lists of precompiled trainers (apes/methods/trainers.hpp,
+/// apps/trainers/stack.hpp) are made from it, so that a method added here is in all of them.
+// clang-format off
+#define APES_METHODS(X, ...)                                                                    \
+  X(Apes, __VA_ARGS__) X(ApesH20, __VA_ARGS__) X(ApesH10, __VA_ARGS__) X(ApesH1, __VA_ARGS__)   \
+  X(ApesS, __VA_ARGS__) X(ApesNoPrior, __VA_ARGS__) X(HierRecSac, __VA_ARGS__)                  \
+  X(RecSac, __VA_ARGS__) X(ApesH1KlA, __VA_ARGS__) X(ApesH1Flat, __VA_ARGS__)
+// clang-format on
+
+namespace detail {
+template <class First, class... M>
+using ListAfter = List<M...>;
+}  // namespace detail
+
+#define APES_METHOD_LISTED(M, ...) , M
+/// Every method of the paper (APES_METHODS).
+using All = detail::ListAfter<void APES_METHODS(APES_METHOD_LISTED, )>;
+#undef APES_METHOD_LISTED
 
 }  // namespace apes::methods

@@ -24,32 +24,21 @@
 #define APES_CORRIDOR_TRAINER extern template class
 #endif
 #ifdef APES_CORRIDOR_TRAINER
-#define APES_CORRIDOR_STAGE1                                                                  \
+#define APES_CORRIDOR_STAGE1                                                                 \
   Stage1<CorridorMaze<>, methods::Policy, methods::Apes, methods::ApesH20, methods::ApesH10, \
          methods::ApesH1, methods::ApesS, methods::ApesH1KlA, methods::ApesH1Flat>
 #define APES_CORRIDOR_STAGE2(M) \
   Stage2<CorridorMaze<>, methods::Policy, methods::FlatPolicy, methods::M>
 namespace apes {
-static_assert(
-    std::is_same_v<
-        methods::trainer_for<Stage1, CorridorMaze<>, methods::Policy, methods::Stage1Priors>::type,
-        APES_CORRIDOR_STAGE1>,
-    "the stage-1 trainer listed below is methods::Stage1Priors's");
-static_assert(std::is_same_v<methods::All,
-                             methods::List<methods::Apes, methods::ApesH20, methods::ApesH10,
-                                           methods::ApesH1, methods::ApesS, methods::ApesNoPrior,
-                                           methods::HierRecSac, methods::RecSac,
-                                           methods::ApesH1KlA, methods::ApesH1Flat>>,
-              "the stage-2 trainers listed below are methods::All's, in its order");
-// APES_CORRIDOR_TRAINERS(X) applies X to each trainer's type: the build's list of their
-// save_state() and load_state() for io's checkpoint types (apps/trainers/state.hpp) uses it.
-#define APES_CORRIDOR_TRAINERS(X)                                                             \
-  X(APES_CORRIDOR_STAGE1)                                                                   \
-  X(APES_CORRIDOR_STAGE2(Apes)) X(APES_CORRIDOR_STAGE2(ApesH20))                            \
-  X(APES_CORRIDOR_STAGE2(ApesH10)) X(APES_CORRIDOR_STAGE2(ApesH1))                          \
-  X(APES_CORRIDOR_STAGE2(ApesS)) X(APES_CORRIDOR_STAGE2(ApesNoPrior))                       \
-  X(APES_CORRIDOR_STAGE2(HierRecSac)) X(APES_CORRIDOR_STAGE2(RecSac))                       \
-  X(APES_CORRIDOR_STAGE2(ApesH1KlA)) X(APES_CORRIDOR_STAGE2(ApesH1Flat))
+static_assert(std::is_same_v<methods::trainer_for<Stage1, CorridorMaze<>, methods::Policy,
+                                                  methods::Stage1Priors>::type,
+                             APES_CORRIDOR_STAGE1>,
+              "the stage-1 trainer listed below is methods::Stage1Priors's");
+// APES_CORRIDOR_TRAINERS(X) applies X to each trainer's type (stage 1, then stage 2 of every
+// method of APES_METHODS): the build's list of their save_state() and load_state() for io's
+// checkpoint types (apps/trainers/state.hpp) uses it too. X receives the type as its one argument.
+#define APES_CORRIDOR_STAGE2_OF(M, X) X(APES_CORRIDOR_STAGE2(M))
+#define APES_CORRIDOR_TRAINERS(X) X(APES_CORRIDOR_STAGE1) APES_METHODS(APES_CORRIDOR_STAGE2_OF, X)
 #define APES_CORRIDOR_INSTANTIATE(T) APES_CORRIDOR_TRAINER T;
 APES_CORRIDOR_TRAINERS(APES_CORRIDOR_INSTANTIATE)
 #undef APES_CORRIDOR_INSTANTIATE
