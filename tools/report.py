@@ -9,9 +9,10 @@ Each DIR is an `apes sweep --out` folder or a copy of its result files (tools/co
 result.json below it counts, stage 1 (bc/<env>/seed-S/) and stage 2
 (<env>/<task>/<method>[@tag][+pretrained]/seed-S/). A run found in two DIRs counts once (the first).
 Every cell is the mean +- std over seeds of each seed's 100-episode mean return (n = seeds), then
-the paper's mean +- std over 7 seeds and the difference. Table 5 is the gain of starting pi^H from
-stage 1's pi^H: mean(+pretrained) - mean(default) per method and task. Needs python3-matplotlib
-for --plots (Debian's: run with /usr/bin/python3).
+the paper's mean +- std over 7 seeds and the difference; "Returns per seed" lists each run's
+return_mean seed by seed (a dash for a seed without a finished run). Table 5 is the gain of
+starting pi^H from stage 1's pi^H: mean(+pretrained) - mean(default) per method and task. Needs
+python3-matplotlib for --plots (Debian's: run with /usr/bin/python3).
 """
 import argparse
 import glob
@@ -156,6 +157,24 @@ def return_table(stage2, methods, paper, tasks, variant=lambda m: m):
             s = stats(returns(stage2, env, task, variant(m)))
             p = paper.get(m, {}).get(task)
             cells += [cell(s), "—" if p is None else f"{p[0]:.2f} ± {p[1]:.2f}", diff(s, p)]
+        rows.append(f"| {NAMES.get(m, m)} | " + " | ".join(cells) + " |")
+    return rows
+
+
+def seed_table(stage2, methods, paper, tasks):
+    """Each run's return, seed by seed (a dash for a seed without a finished run)."""
+    seeds = sorted({seed for (e, t, _), runs in stage2.items() if (e, t) in tasks for seed in runs})
+    span = f"seeds {', '.join(str(x) for x in seeds)}"
+    head = "| method | " + " | ".join(f"{t}, {span} | paper" for _, t in tasks) + " |"
+    rows = [head, "|---|" + "---|---:|" * len(tasks)]
+    for m in methods:
+        cells = []
+        for env, task in tasks:
+            runs = stage2.get((env, task, m), {})
+            cells.append(" / ".join(f"{runs[x]['return_mean']:.2f}" if x in runs else "–"
+                                    for x in seeds))
+            p = paper.get(m, {}).get(task)
+            cells.append("—" if p is None else f"{p[0]:.2f}")
         rows.append(f"| {NAMES.get(m, m)} | " + " | ".join(cells) + " |")
     return rows
 
@@ -476,6 +495,11 @@ def main():
         if corridor_tasks:
             lines += ["", "## Table 3: hierarchy ablation", ""]
             lines += return_table(stage2, TABLE3, PAPER_T2, corridor_tasks)
+        lines += ["", "## Returns per seed", "",
+                  "Each run's 100-episode mean return (`return_mean` of its result.json), seed by"
+                  " seed; a dash where the seed has no finished run.", ""]
+        lines += seed_table(stage2, TABLE2 + [m for m in TABLE3 if m not in TABLE2], PAPER_T2,
+                            tasks)
         if any(v.endswith("+pretrained") for _, _, v in stage2):
             lines += ["", "## Table 5: covariate shift (gain of a pretrained pi^H over a random one;"
                       " seeds with both runs)", ""] + table5(stage2, tasks)

@@ -143,6 +143,23 @@ class ReportTest(unittest.TestCase):
         self.assertEqual(self.row(text, "## Cost per run", "stage 1, corridor"),
                          ["3", "100 updates", "11"])
 
+    def test_returns_per_seed_are_each_runs_return_in_seed_order(self):
+        # Seed 1 of APES on sparse-2 is left without a result (as a run in progress is).
+        os.remove(os.path.join(self.sweep, "corridor", "sparse-2", "apes", "seed-1", "result.json"))
+        text, _ = self.report(self.sweep)
+        self.assertIn("| method | sparse-2, seeds 0, 1, 2 | paper | semi-sparse-4, seeds 0, 1, 2 |",
+                      text)
+        apes = self.row(text, "## Returns per seed", "APES")
+        self.assertEqual(apes, ["0.80 / – / 0.90", "0.92", "6.00 / 6.00 / 6.00", "7.03"])
+        self.assertEqual(self.row(text, "## Returns per seed", "APES-H10")[:2],
+                         ["0.20 / 0.30 / 0.40", "0.25"])
+        # A method run on one task only: dashes on the other.
+        self.assertEqual(self.row(text, "## Returns per seed", "APES-H10")[2], "– / – / –")
+        # Table 3's methods follow Table 2's, APES-H1 once.
+        section = text.split("## Returns per seed", 1)[1].split("\n## ", 1)[0]
+        self.assertEqual(section.count("| APES-H1 |"), 1)
+        self.assertIn("| APES-H1-flat |", section)
+
     def test_a_tag_selects_its_runs_as_the_methods_runs(self):
         # A variant of APES tagged "long" on semi-sparse-4 (folders apes@long), returns 7.0-7.4.
         for s, v in zip(SEEDS, (7.0, 7.2, 7.4)):
