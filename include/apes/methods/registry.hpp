@@ -1,6 +1,7 @@
 // The one registry from a method's run-time name ("apes-h20") to its type: adding a method is one
-// entry in a methods::List (for a method of the paper, in APES_METHODS, apes/methods/priors.hpp). `with_method(list, name, f)` calls f(std::type_identity<M>{}) for the
-// method named `name`, or throws apes::Error listing the valid names.
+// entry in a methods::List (for a method of the paper, in APES_METHODS, apes/methods/priors.hpp).
+// `with_method(list, name, f)` calls f(std::type_identity<M>{}) for the method named `name`, or
+// throws apes::Error listing the valid names.
 #pragma once
 
 #include <cstddef>
