@@ -37,7 +37,7 @@ if(apes_cli_sources)
     # (trainers/stack.hpp); bc_stack.cpp and transfer_stack.cpp see them as declarations.
     add_library(apes_stack_trainers STATIC ${CMAKE_CURRENT_SOURCE_DIR}/trainers/stack.cpp)
     target_link_libraries(apes_stack_trainers PUBLIC apes::stack apes_trainers apes_build_flags)
-    target_compile_definitions(apes_stack_trainers INTERFACE APES_PRECOMPILED_STACK_TRAINERS=1)
+    target_compile_definitions(apes_stack_trainers PUBLIC APES_PRECOMPILED_STACK_TRAINERS=1)
     target_link_libraries(apes_cli PRIVATE apes::stack apes_stack_trainers)
     target_compile_definitions(apes_cli PRIVATE APES_CLI_WITH_STACK=1)
   endif()

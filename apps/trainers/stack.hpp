@@ -1,11 +1,11 @@
-// The Stack domain's trainers, compiled once in the build's apes_stack_trainers library (its
-// source, stack.cpp, defines APES_STACK_TRAINERS_DEFINE): stage 1 of methods::Stage1Priors and
-// stage 2 of every method of methods::All on stack::Stack, pi^H's history depth
-// methods::kStackDepth, with their save_state() and load_state() for io's checkpoint types. The
-// command's two Stack trainer sources (bc_stack.cpp, transfer_stack.cpp) are compiled with
-// APES_PRECOMPILED_STACK_TRAINERS and see declarations, as apes/methods/trainers.hpp does for
-// CorridorMaze. Only the command uses these trainers, so the list is the build's, not the
-// installed toolkit's.
+// The Stack domain's trainers, compiled once in the build's apes_stack_trainers library: stage 1
+// of methods::Stage1Priors and stage 2 of every method of methods::All on stack::Stack, pi^H's
+// history depth methods::kStackDepth, with their save_state() and load_state() for io's checkpoint
+// types. The library and the command's two Stack trainer sources (bc_stack.cpp,
+// transfer_stack.cpp) are compiled with APES_PRECOMPILED_STACK_TRAINERS and see declarations, as
+// apes/methods/trainers.hpp does for CorridorMaze; the library's source, stack.cpp, then writes the
+// definitions. Only the command uses these trainers, so the list is the build's, not the installed
+// toolkit's.
 #pragma once
 
 #include <type_traits>
@@ -23,8 +23,6 @@
          methods::FlatPolicyOfDepth<methods::kStackDepth>, methods::M>
 #define APES_STACK_STAGE2_OF(M, X) X(APES_STACK_STAGE2(M))
 #define APES_STACK_TRAINERS(X) X(APES_STACK_STAGE1) APES_METHODS(APES_STACK_STAGE2_OF, X)
-#define APES_STACK_TRAINER_DEFINE(T) template class T;
-#define APES_STACK_TRAINER_DECLARE(T) extern template class T;
 
 namespace apes {
 static_assert(std::is_same_v<methods::trainer_for<Stage1, stack::Stack,
@@ -32,11 +30,8 @@ static_assert(std::is_same_v<methods::trainer_for<Stage1, stack::Stack,
                                                   methods::Stage1Priors>::type,
                              APES_STACK_STAGE1>,
               "the Stack stage-1 trainer listed here is methods::Stage1Priors's");
-#if defined(APES_STACK_TRAINERS_DEFINE)
-APES_STACK_TRAINERS(APES_STACK_TRAINER_DEFINE)
-APES_STACK_TRAINERS(APES_TRAINER_STATE_DEFINE)
-#elif defined(APES_PRECOMPILED_STACK_TRAINERS)
-APES_STACK_TRAINERS(APES_STACK_TRAINER_DECLARE)
+#ifdef APES_PRECOMPILED_STACK_TRAINERS
+APES_STACK_TRAINERS(APES_TRAINER_DECLARE)
 APES_STACK_TRAINERS(APES_TRAINER_STATE_DECLARE)
 #endif
 }  // namespace apes

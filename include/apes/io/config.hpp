@@ -866,10 +866,10 @@ void describe_into(const T& cfg, const std::string& path, auto& rows) {
 }  // namespace apes::io
 
 // APES_IO_PRECOMPILED_CONFIG(T): in this project's own build (APES_PRECOMPILED_TRAINERS, see
-// apes/methods/trainers.hpp), the explicit instantiations of the functions above for a config
-// struct T that many units read and write (Stage1ConfigFile, Stage2ConfigFile): definitions in the
-// apes_trainers library (apps/trainers/io.cpp, which defines APES_IO_DEFINE), declarations
-// everywhere else, so that the binder's code for T is compiled once. Nothing in a project that
+// apes/methods/trainers.hpp), explicit instantiation declarations of the functions above for a
+// config struct T that many units read and write (Stage1ConfigFile, Stage2ConfigFile), so that the
+// binder's code for T is compiled once: the apes_trainers library writes the definitions,
+// APES_IO_CONFIG_FUNCTIONS(template, T), in apps/trainers/io.cpp. Nothing in a project that
 // includes the headers only.
 #define APES_IO_CONFIG_FUNCTIONS(KEYWORD, T)                                           \
   KEYWORD nlohmann::json to_json<T>(const T&);                                         \
@@ -879,9 +879,7 @@ void describe_into(const T& cfg, const std::string& path, auto& rows) {
   KEYWORD void set_override<T>(T&, std::string_view, std::string_view);                \
   KEYWORD void apply_overrides<T>(T&, std::span<const std::string>, std::string_view); \
   KEYWORD std::vector<KeyDoc> describe<T>(const T&);
-#if defined(APES_IO_DEFINE)
-#define APES_IO_PRECOMPILED_CONFIG(T) APES_IO_CONFIG_FUNCTIONS(template, T)
-#elif defined(APES_PRECOMPILED_TRAINERS)
+#ifdef APES_PRECOMPILED_TRAINERS
 #define APES_IO_PRECOMPILED_CONFIG(T) APES_IO_CONFIG_FUNCTIONS(extern template, T)
 #else
 #define APES_IO_PRECOMPILED_CONFIG(T)

@@ -15,33 +15,30 @@
 #include "apes/methods/priors.hpp"
 #include "apes/methods/registry.hpp"
 
-// One list serves both sides: the library's source (apps/trainers/corridor.cpp) defines
-// APES_TRAINERS_DEFINE before including this header, and the list below becomes the explicit
-// instantiation definitions; every other target of the build sees the same list as declarations.
-#if defined(APES_TRAINERS_DEFINE)
-#define APES_CORRIDOR_TRAINER template class
-#elif defined(APES_PRECOMPILED_TRAINERS)
-#define APES_CORRIDOR_TRAINER extern template class
-#endif
-#ifdef APES_CORRIDOR_TRAINER
+// One list serves both sides. Under APES_PRECOMPILED_TRAINERS every unit of the build, the
+// library's own source included, sees it as explicit instantiation declarations; the library's
+// source (apps/trainers/corridor.cpp) then writes the definitions from the same list, which C++
+// allows after a declaration in one unit ([temp.explicit]).
 #define APES_CORRIDOR_STAGE1                                                                 \
   Stage1<CorridorMaze<>, methods::Policy, methods::Apes, methods::ApesH20, methods::ApesH10, \
          methods::ApesH1, methods::ApesS, methods::ApesH1KlA, methods::ApesH1Flat>
 #define APES_CORRIDOR_STAGE2(M) \
   Stage2<CorridorMaze<>, methods::Policy, methods::FlatPolicy, methods::M>
-namespace apes {
-static_assert(std::is_same_v<methods::trainer_for<Stage1, CorridorMaze<>, methods::Policy,
-                                                  methods::Stage1Priors>::type,
-                             APES_CORRIDOR_STAGE1>,
-              "the stage-1 trainer listed below is methods::Stage1Priors's");
 // APES_CORRIDOR_TRAINERS(X) applies X to each trainer's type (stage 1, then stage 2 of every
 // method of APES_METHODS): the build's list of their save_state() and load_state() for io's
 // checkpoint types (apps/trainers/state.hpp) uses it too. X receives the type as its one argument.
 #define APES_CORRIDOR_STAGE2_OF(M, X) X(APES_CORRIDOR_STAGE2(M))
 #define APES_CORRIDOR_TRAINERS(X) X(APES_CORRIDOR_STAGE1) APES_METHODS(APES_CORRIDOR_STAGE2_OF, X)
-#define APES_CORRIDOR_INSTANTIATE(T) APES_CORRIDOR_TRAINER T;
-APES_CORRIDOR_TRAINERS(APES_CORRIDOR_INSTANTIATE)
-#undef APES_CORRIDOR_INSTANTIATE
-}  // namespace apes
-#undef APES_CORRIDOR_TRAINER
+// X for the list: the explicit instantiation declaration, or (the library's source) definition.
+#define APES_TRAINER_DECLARE(T) extern template class T;
+#define APES_TRAINER_DEFINE(T) template class T;
+
+namespace apes {
+static_assert(std::is_same_v<methods::trainer_for<Stage1, CorridorMaze<>, methods::Policy,
+                                                  methods::Stage1Priors>::type,
+                             APES_CORRIDOR_STAGE1>,
+              "the stage-1 trainer listed above is methods::Stage1Priors's");
+#ifdef APES_PRECOMPILED_TRAINERS
+APES_CORRIDOR_TRAINERS(APES_TRAINER_DECLARE)
 #endif
+}  // namespace apes
