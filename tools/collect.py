@@ -5,7 +5,8 @@ sweep's layout.
 
     python3 tools/collect.py SWEEP_DIR RESULTS_DIR [--stage1-checkpoints]
 
-Copies every finished run's result.json, config.json and run.json (and stage 1's attention.json),
+Copies every finished run's result.json, config.json and run.json (and stage 1's attention.json,
+stage 2's metrics.csv: its training progress, about 30 KB a quick run),
 and the sweep's sweep-<name>.json and spec-<name>.json. A run without result.json is left out.
 Each file is written atomically; files of runs already in RESULTS_DIR are replaced by the sweep's.
 
@@ -21,7 +22,7 @@ import os
 import shutil
 import sys
 
-KEEP = ("result.json", "config.json", "run.json", "attention.json")
+KEEP = ("result.json", "config.json", "run.json", "attention.json", "metrics.csv")
 
 
 def copy(src, dst):

@@ -10,11 +10,14 @@ result.json below it counts, stage 1 (bc/<env>/seed-S/) and stage 2
 (<env>/<task>/<method>[@tag][+pretrained]/seed-S/). A run found in two DIRs counts once (the first).
 Every cell is the mean +- std over seeds of each seed's 100-episode mean return (n = seeds), then
 the paper's mean +- std over 7 seeds and the difference; "Returns per seed" lists each run's
-return_mean seed by seed (a dash for a seed without a finished run). Table 5 is the gain of
+return_mean seed by seed (a dash for a seed without a finished run), and "First reward in
+training" the env steps by which each run's training first earned a reward (its metrics.csv).
+Table 5 is the gain of
 starting pi^H from stage 1's pi^H: mean(+pretrained) - mean(default) per method and task. Needs
 python3-matplotlib for --plots (Debian's: run with /usr/bin/python3).
 """
 import argparse
+import csv
 import glob
 import json
 import math
@@ -112,6 +115,7 @@ def load(dirs):
                 r["_attention"] = os.path.join(os.path.dirname(f), "attention.json")
             elif "method" in r and "task" in r:
                 key, table = (r.get("env", "corridor"), r["task"], variant_of(f, r)), stage2
+                r["_metrics"] = os.path.join(os.path.dirname(f), "metrics.csv")
             else:
                 continue
             presets.add(r.get("preset", "?"))
@@ -175,6 +179,47 @@ def seed_table(stage2, methods, paper, tasks):
                                     for x in seeds))
             p = paper.get(m, {}).get(task)
             cells.append("—" if p is None else f"{p[0]:.2f}")
+        rows.append(f"| {NAMES.get(m, m)} | " + " | ".join(cells) + " |")
+    return rows
+
+
+def first_reward(path):
+    """The env steps of the first row of a stage-2 run's metrics.csv whose train_return (the mean
+    return of its last, up to 20, training episodes) is above 0: when a training episode was first
+    rewarded, to within one row. "never" if no row is; None without a readable metrics.csv. A row
+    cut short (a run stopped while writing) ends the reading."""
+    try:
+        with open(path, newline="") as f:
+            rows = list(csv.reader(f))
+    except OSError:
+        return None
+    if not rows or "env_steps" not in rows[0] or "train_return" not in rows[0]:
+        print(f"report: {path}: no env_steps and train_return columns; left out", file=sys.stderr)
+        return None
+    steps, ret = rows[0].index("env_steps"), rows[0].index("train_return")
+    for row in rows[1:]:
+        try:
+            if float(row[ret]) > 0:
+                return int(float(row[steps]))
+        except (IndexError, ValueError):
+            break
+    return "never"
+
+
+def first_reward_table(stage2, methods, tasks):
+    """Per method and task, each seed's first_reward (a dash without a run, "?" without a
+    metrics.csv)."""
+    seeds = sorted({seed for (e, t, _), runs in stage2.items() if (e, t) in tasks for seed in runs})
+    span = f"seeds {', '.join(str(x) for x in seeds)}"
+    rows = ["| method | " + " | ".join(f"{t}, {span}" for _, t in tasks) + " |",
+            "|---|" + "---|" * len(tasks)]
+    for m in methods:
+        cells = []
+        for env, task in tasks:
+            runs = stage2.get((env, task, m), {})
+            firsts = [first_reward(runs[x]["_metrics"]) if x in runs else "–" for x in seeds]
+            cells.append(" / ".join("?" if v is None else f"{v:,}" if isinstance(v, int) else v
+                                    for v in firsts))
         rows.append(f"| {NAMES.get(m, m)} | " + " | ".join(cells) + " |")
     return rows
 
@@ -500,6 +545,15 @@ def main():
                   " seed; a dash where the seed has no finished run.", ""]
         lines += seed_table(stage2, TABLE2 + [m for m in TABLE3 if m not in TABLE2], PAPER_T2,
                             tasks)
+        lines += ["", "## First reward in training", "",
+                  "Env steps by which a training episode was first rewarded: the first row of the"
+                  " run's metrics.csv (a row per 500 env steps in this project's runs) whose"
+                  " train_return, the mean return of the last 20 training episodes, is above 0; \"never\" if"
+                  " none in the run's whole budget, \"?\" without a metrics.csv. It separates a"
+                  " method that never finds the reward from one that finds it and fails to"
+                  " learn from it.", ""]
+        lines += first_reward_table(stage2, TABLE2 + [m for m in TABLE3 if m not in TABLE2],
+                                    tasks)
         if any(v.endswith("+pretrained") for _, _, v in stage2):
             lines += ["", "## Table 5: covariate shift (gain of a pretrained pi^H over a random one;"
                       " seeds with both runs)", ""] + table5(stage2, tasks)

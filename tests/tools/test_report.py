@@ -81,6 +81,13 @@ def make_sweep(d, preset="quick"):
                    "return_mean": v, "env_steps": 1000, "wall_seconds": 5.0,
                    "curve": [[500, v / 2], [1000, v]]})
             write(os.path.join(run, "run.json"), {"seed": s})
+            # Training first rewarded by the second row, or never; Hier-RecSAC's seed 0 has no
+            # metrics.csv, and its seed 1's second row is cut short.
+            if not (method == "hier-rec-sac" and s == 0):
+                with open(os.path.join(run, "metrics.csv"), "w") as f:
+                    f.write("env_steps,updates,train_return,eval_return\n500,0,0,nan\n")
+                    f.write("1000,5" if method == "hier-rec-sac" and s == 1 else
+                            f"1000,5,{v},{v}\n1500,9,{v},{v}\n")
             os.makedirs(os.path.join(run, "state"))
             write(os.path.join(run, "state", "manifest.json"), {"seed": s})
     write(os.path.join(d, "sweep-demo.json"), {"runs": []})
@@ -159,6 +166,16 @@ class ReportTest(unittest.TestCase):
         section = text.split("## Returns per seed", 1)[1].split("\n## ", 1)[0]
         self.assertEqual(section.count("| APES-H1 |"), 1)
         self.assertIn("| APES-H1-flat |", section)
+
+    def test_first_reward_is_the_first_metrics_row_with_a_training_return(self):
+        text, err = self.report(self.sweep)
+        heading = "## First reward in training"
+        self.assertEqual(self.row(text, heading, "APES"), ["1,000 / 1,000 / 1,000"] * 2)
+        self.assertEqual(self.row(text, heading, "APES-S")[0], "never / never / never")
+        # No metrics.csv: "?"; a row cut short ends the reading: "never".
+        self.assertEqual(self.row(text, heading, "Hier-RecSAC")[0], "? / never / 1,000")
+        self.assertEqual(self.row(text, heading, "APES-H10")[1], "– / – / –")
+        self.assertNotIn("metrics.csv", err)
 
     def test_a_tag_selects_its_runs_as_the_methods_runs(self):
         # A variant of APES tagged "long" on semi-sparse-4 (folders apes@long), returns 7.0-7.4.
