@@ -6,6 +6,13 @@ option(APES_UNITY_TESTS "Compile each test layer (tests/<layer>/) as one transla
 # One Catch2 main, compiled once.
 add_library(apes_catch_main STATIC catch_main.cpp)
 target_link_libraries(apes_catch_main PUBLIC Catch2::Catch2 apes::apes apes_trainers apes_build_flags)
+# The tests' own code (and Catch2's main) at -O1, the sanitizer build's level, after the build
+# type's -O3: a test layer's unit then compiles in about a quarter less CPU (docs/performance.md,
+# "Compile time"). The code they test that the command runs, the trainers of apes_trainers, keeps
+# the build type's level; the command's tests (tests/cli) run the command itself.
+set(APES_TEST_OPTIMIZATION "-O1" CACHE STRING
+    "Optimisation flag of the tests' own code, after the build type's (empty: the build type's)")
+target_compile_options(apes_catch_main PUBLIC ${APES_TEST_OPTIMIZATION})
 
 # Each folder under tests/ that holds test_*.cpp files is one test executable, named for the layer
 # (tests/autodiff/*.cpp -> apes_test_autodiff). Adding a test file needs no edit here.

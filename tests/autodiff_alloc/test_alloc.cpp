@@ -245,8 +245,9 @@ TEST_CASE("the allocation counter sees operator new and Eigen's malloc") {
   long news = 0, mallocs = 0;
   {
     Counting counting;
-    auto* p = new int(3);
-    delete p;
+    // A direct call, which the compiler may not elide (a new-expression it may, [expr.new]).
+    void* p = ::operator new(sizeof(int));
+    ::operator delete(p);
     Matrix<float> m(64, 64);  // Eigen allocates through malloc
     m.setZero();
     news = g_news;
