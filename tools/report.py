@@ -12,9 +12,8 @@ Every cell is the mean +- std over seeds of each seed's 100-episode mean return 
 the paper's mean +- std over 7 seeds and the difference; "Returns per seed" lists each run's
 return_mean seed by seed (a dash for a seed without a finished run), and "First reward in
 training" the env steps by which each run's training first earned a reward (its metrics.csv).
-Table 5 is the gain of
-starting pi^H from stage 1's pi^H: mean(+pretrained) - mean(default) per method and task. Needs
-python3-matplotlib for --plots (Debian's: run with /usr/bin/python3).
+Table 5 is the gain of starting pi^H from stage 1's pi^H: mean(+pretrained) - mean(default) per
+method and task. Needs python3-matplotlib for --plots (Debian's: run with /usr/bin/python3).
 """
 import argparse
 import csv
@@ -165,18 +164,27 @@ def return_table(stage2, methods, paper, tasks, variant=lambda m: m):
     return rows
 
 
+def seeds_of(stage2, tasks):
+    """Every seed with a finished stage-2 run on one of `tasks`, in order."""
+    return sorted({seed for (e, t, _), runs in stage2.items() if (e, t) in tasks for seed in runs})
+
+
+def per_seed(runs, seeds, text):
+    """One cell: text(run) for each seed's run, seed by seed, a dash where a seed has none."""
+    return " / ".join(text(runs[x]) if x in runs else "–" for x in seeds)
+
+
 def seed_table(stage2, methods, paper, tasks):
     """Each run's return, seed by seed (a dash for a seed without a finished run)."""
-    seeds = sorted({seed for (e, t, _), runs in stage2.items() if (e, t) in tasks for seed in runs})
+    seeds = seeds_of(stage2, tasks)
     span = f"seeds {', '.join(str(x) for x in seeds)}"
     head = "| method | " + " | ".join(f"{t}, {span} | paper" for _, t in tasks) + " |"
     rows = [head, "|---|" + "---|---:|" * len(tasks)]
     for m in methods:
         cells = []
         for env, task in tasks:
-            runs = stage2.get((env, task, m), {})
-            cells.append(" / ".join(f"{runs[x]['return_mean']:.2f}" if x in runs else "–"
-                                    for x in seeds))
+            cells.append(per_seed(stage2.get((env, task, m), {}), seeds,
+                                  lambda r: f"{r['return_mean']:.2f}"))
             p = paper.get(m, {}).get(task)
             cells.append("—" if p is None else f"{p[0]:.2f}")
         rows.append(f"| {NAMES.get(m, m)} | " + " | ".join(cells) + " |")
@@ -209,17 +217,16 @@ def first_reward(path):
 def first_reward_table(stage2, methods, tasks):
     """Per method and task, each seed's first_reward (a dash without a run, "?" without a
     metrics.csv)."""
-    seeds = sorted({seed for (e, t, _), runs in stage2.items() if (e, t) in tasks for seed in runs})
+    def text(run):
+        v = first_reward(run["_metrics"])
+        return "?" if v is None else f"{v:,}" if isinstance(v, int) else v
+
+    seeds = seeds_of(stage2, tasks)
     span = f"seeds {', '.join(str(x) for x in seeds)}"
     rows = ["| method | " + " | ".join(f"{t}, {span}" for _, t in tasks) + " |",
             "|---|" + "---|" * len(tasks)]
     for m in methods:
-        cells = []
-        for env, task in tasks:
-            runs = stage2.get((env, task, m), {})
-            firsts = [first_reward(runs[x]["_metrics"]) if x in runs else "–" for x in seeds]
-            cells.append(" / ".join("?" if v is None else f"{v:,}" if isinstance(v, int) else v
-                                    for v in firsts))
+        cells = [per_seed(stage2.get((env, task, m), {}), seeds, text) for env, task in tasks]
         rows.append(f"| {NAMES.get(m, m)} | " + " | ".join(cells) + " |")
     return rows
 
