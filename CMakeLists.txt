@@ -76,10 +76,12 @@ endif()
 # apps/trainers/corridor.cpp and as declarations everywhere else. It is a build-time library only:
 # the installed toolkit stays header-only. One translation unit for the trainers (76 s of CPU on
 # the 2026-12-21 machine, against 274 s of wall time for three units with a precompiled header),
-# and one for the JSON file and config functions (apps/trainers/io.cpp), which compiles beside it
-# (docs/performance.md, "Compile time").
-if(APES_BUILD_EXAMPLES OR APES_BUILD_TESTS)
-  add_library(apes_trainers STATIC apps/trainers/corridor.cpp apps/trainers/io.cpp)
+# one for the JSON file and config functions (apps/trainers/io.cpp) and one for the autodiff ops
+# (apps/trainers/autodiff.cpp), which compile beside it (docs/performance.md, "Compile time"). The
+# benchmarks link it too, for the ops.
+if(APES_BUILD_EXAMPLES OR APES_BUILD_TESTS OR APES_BUILD_BENCHMARKS)
+  add_library(apes_trainers STATIC apps/trainers/corridor.cpp apps/trainers/io.cpp
+              apps/trainers/autodiff.cpp)
   target_link_libraries(apes_trainers PUBLIC apes::apes apes_build_flags)
   target_compile_definitions(apes_trainers PUBLIC APES_PRECOMPILED_TRAINERS=1)
 endif()

@@ -1,6 +1,7 @@
 // Layer autodiff/: a reverse-mode tape of Eigen-matrix nodes (tape.hpp, var.hpp), its ops by
 // family (linear, elementwise, activations, softmax, reduce, shape), the allocation-free matrix
-// product behind matmul (gemm.hpp) and a finite-difference gradient checker (gradcheck.hpp).
+// product behind matmul (gemm.hpp), a finite-difference gradient checker (gradcheck.hpp) and
+// the list of ops this project's build compiles once (precompiled.hpp).
 #pragma once
 #include "apes/autodiff/activations.hpp"
 #include "apes/autodiff/elementwise.hpp"
@@ -12,3 +13,5 @@
 #include "apes/autodiff/softmax.hpp"
 #include "apes/autodiff/tape.hpp"
 #include "apes/autodiff/var.hpp"
+// Last: in this project's build, the ops above are declared as compiled once.
+#include "apes/autodiff/precompiled.hpp"
