@@ -7,7 +7,7 @@
 
 namespace apes::io {
 
-APES_IO_FUNCTION nlohmann::json parse_json(std::string_view text, std::string_view where) {
+APES_PRECOMPILED_FUNCTION nlohmann::json parse_json(std::string_view text, std::string_view where) {
   const std::string place(where);
   if (text.find_first_not_of(" \t\r\n") == std::string_view::npos)
     throw InputError(text.empty() ? "the file is empty, expected JSON"
@@ -36,7 +36,7 @@ APES_IO_FUNCTION nlohmann::json parse_json(std::string_view text, std::string_vi
   }
 }
 
-APES_IO_FUNCTION nlohmann::json read_json(const std::filesystem::path& path) {
+APES_PRECOMPILED_FUNCTION nlohmann::json read_json(const std::filesystem::path& path) {
   std::error_code ec;
   const auto status = std::filesystem::status(path, ec);
   if (!std::filesystem::exists(status)) throw InputError("no such file", path.string());
@@ -47,8 +47,8 @@ APES_IO_FUNCTION nlohmann::json read_json(const std::filesystem::path& path) {
                     path.string());
 }
 
-APES_IO_FUNCTION std::string json_text(const nlohmann::json& json, int indent,
-                                       std::string_view where) {
+APES_PRECOMPILED_FUNCTION std::string json_text(const nlohmann::json& json, int indent,
+                                                std::string_view where) {
   try {
     std::string text = json.dump(indent);
     text += '\n';
@@ -58,8 +58,8 @@ APES_IO_FUNCTION std::string json_text(const nlohmann::json& json, int indent,
   }
 }
 
-APES_IO_FUNCTION void write_json(const std::filesystem::path& path, const nlohmann::json& json,
-                                 int indent) {
+APES_PRECOMPILED_FUNCTION void write_json(const std::filesystem::path& path,
+                                          const nlohmann::json& json, int indent) {
   const std::string text = json_text(json, indent, path.string());
   apes::write_file_atomically(
       path, std::span(reinterpret_cast<const std::uint8_t*>(text.data()), text.size()));

@@ -22,19 +22,14 @@
 #include "apes/core/error.hpp"
 #include "apes/core/file.hpp"
 #include "apes/core/hash.hpp"
+#include "apes/core/precompiled.hpp"
 
 // The four file functions at the end (parse_json, read_json, json_text, write_json) are declared
-// here and defined in json_file-inl.hpp, the split spdlog uses for its compiled mode. A project
-// that includes the headers only gets them inline: this header includes json_file-inl.hpp. In this
-// project's own build (APES_PRECOMPILED_TRAINERS, see apes/methods/trainers.hpp) every unit sees
-// the declarations alone and the apes_trainers library compiles the definitions once
-// (apps/trainers/io.cpp includes json_file-inl.hpp): nlohmann's parser and serialiser cost about
-// 3 s of CPU in each unit that compiles them (docs/performance.md, "Compile time").
-#ifdef APES_PRECOMPILED_TRAINERS
-#define APES_IO_FUNCTION
-#else
-#define APES_IO_FUNCTION inline
-#endif
+// here and defined in json_file-inl.hpp (APES_PRECOMPILED_FUNCTION, apes/core/precompiled.hpp): a
+// project that includes the headers only gets them inline, as this header includes
+// json_file-inl.hpp; this project's own build compiles them once (apps/trainers/io.cpp), since
+// nlohmann's parser and serialiser cost about 3 s of CPU in each unit that compiles them
+// (docs/performance.md, "Compile time").
 
 namespace apes::io {
 
@@ -155,22 +150,22 @@ class DuplicateKeyCheck {
 /// Parses JSON text strictly. `where` names the source (a file) in error messages. Malformed text
 /// is an apes::InputError giving the line and column; text that ends early says so; a duplicate
 /// key names its dotted path; objects and arrays may nest kMaxJsonDepth levels.
-APES_IO_FUNCTION nlohmann::json parse_json(std::string_view text, std::string_view where);
+APES_PRECOMPILED_FUNCTION nlohmann::json parse_json(std::string_view text, std::string_view where);
 
 /// Reads and parses a JSON file; see parse_json. A missing or unreadable file is an
 /// apes::InputError naming the file.
-APES_IO_FUNCTION nlohmann::json read_json(const std::filesystem::path& path);
+APES_PRECOMPILED_FUNCTION nlohmann::json read_json(const std::filesystem::path& path);
 
 /// The text write_json writes: `json.dump(indent)` plus a final newline (indent < 0: one line).
 /// Invalid UTF-8 in a string is an apes::Error naming `where`.
-APES_IO_FUNCTION std::string json_text(const nlohmann::json& json, int indent,
-                                       std::string_view where);
+APES_PRECOMPILED_FUNCTION std::string json_text(const nlohmann::json& json, int indent,
+                                                std::string_view where);
 
 /// Writes `json` to `path` atomically (temporary file in the same folder, flush, fsync, rename).
 /// On any failure an apes::Error names the path and the system error, and an existing file at
 /// `path` is left as it was.
-APES_IO_FUNCTION void write_json(const std::filesystem::path& path, const nlohmann::json& json,
-                                 int indent = 2);
+APES_PRECOMPILED_FUNCTION void write_json(const std::filesystem::path& path,
+                                          const nlohmann::json& json, int indent = 2);
 
 }  // namespace apes::io
 

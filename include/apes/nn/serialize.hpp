@@ -30,6 +30,7 @@
 #include "apes/core/error.hpp"
 #include "apes/core/file.hpp"
 #include "apes/core/hash.hpp"
+#include "apes/core/precompiled.hpp"
 #include "apes/core/types.hpp"
 #include "apes/nn/parameter.hpp"
 
@@ -113,39 +114,12 @@ inline const std::string& string_field(const nlohmann::json& obj, const char* ke
 /// a few megabytes of nested arrays would overflow the stack.
 inline constexpr std::size_t kMaxCborDepth = 64;
 
-/// A SAX pass that only measures nesting: it stops the read (returns false) once it is deeper
-/// than kMaxCborDepth, before the reader's recursion gets deeper.
-class CborDepthCheck : public nlohmann::json_sax<nlohmann::json> {
- public:
-  bool too_deep() const { return too_deep_; }
-  bool null() override { return true; }
-  bool boolean(bool) override { return true; }
-  bool number_integer(number_integer_t) override { return true; }
-  bool number_unsigned(number_unsigned_t) override { return true; }
-  bool number_float(number_float_t, const string_t&) override { return true; }
-  bool string(string_t&) override { return true; }
-  bool binary(binary_t&) override { return true; }
-  bool start_object(std::size_t) override { return enter(); }
-  bool key(string_t&) override { return true; }
-  bool end_object() override { return leave(); }
-  bool start_array(std::size_t) override { return enter(); }
-  bool end_array() override { return leave(); }
-  bool parse_error(std::size_t, const std::string&, const nlohmann::json::exception&) override {
-    return false;  // the real read below reports it
-  }
-
- private:
-  bool enter() {
-    if (++depth_ > kMaxCborDepth) too_deep_ = true;
-    return !too_deep_;
-  }
-  bool leave() {
-    --depth_;
-    return true;
-  }
-  std::size_t depth_ = 0;
-  bool too_deep_ = false;
-};
+/// CBOR bytes of a JSON document.
+APES_PRECOMPILED_FUNCTION std::vector<std::uint8_t> cbor_of(const nlohmann::json& doc);
+/// Parses CBOR bytes strictly into a JSON document: a truncated, corrupt or absurdly nested
+/// input (deeper than kMaxCborDepth) is an apes::InputError naming `where`.
+APES_PRECOMPILED_FUNCTION nlohmann::json parse_cbor(std::span<const std::uint8_t> bytes,
+                                                    std::string_view where);
 
 }  // namespace detail
 
@@ -273,7 +247,7 @@ requires MutableParameterRange<R> nlohmann::json parameters_from_json(const nloh
 template <ParameterRange R>
 std::vector<std::uint8_t> parameters_to_cbor(
     const R& params, const nlohmann::json& meta = nlohmann::json::object()) {
-  return nlohmann::json::to_cbor(parameters_to_json(params, meta));
+  return detail::cbor_of(parameters_to_json(params, meta));
 }
 
 /// Parses CBOR bytes (strictly; a truncated, corrupt or absurdly nested input is an
@@ -282,32 +256,7 @@ std::vector<std::uint8_t> parameters_to_cbor(
 template <class R>
 requires MutableParameterRange<R> nlohmann::json parameters_from_cbor(
     std::span<const std::uint8_t> bytes, R&& params, std::string_view where) {
-  nlohmann::json doc;
-  try {
-    detail::CborDepthCheck depth;
-    nlohmann::json::sax_parse(bytes.begin(), bytes.end(), &depth,
-                              nlohmann::json::input_format_t::cbor,
-                              /*strict=*/true);
-    if (depth.too_deep())
-      throw InputError("not a valid parameter file (corrupt CBOR: nested deeper than " +
-                           std::to_string(detail::kMaxCborDepth) + " levels)",
-                       where);
-    doc = nlohmann::json::from_cbor(bytes.begin(), bytes.end(), /*strict=*/true,
-                                    /*allow_exceptions=*/false,
-                                    nlohmann::json::cbor_tag_handler_t::error);
-  } catch (const nlohmann::json::exception& e) {
-    throw InputError(std::string("not a valid parameter file (corrupt CBOR: ") + e.what() + ")",
-                     where);
-  } catch (const std::bad_alloc&) {
-    throw InputError("not a valid parameter file (corrupt CBOR: an impossible size)", where);
-  } catch (const std::length_error&) {
-    throw InputError("not a valid parameter file (corrupt CBOR: an impossible size)", where);
-  }
-  if (doc.is_discarded())
-    throw InputError(bytes.empty() ? "not a valid parameter file (the file is empty)"
-                                   : "not a valid parameter file (truncated or corrupt CBOR)",
-                     where);
-  return parameters_from_json(doc, params, where);
+  return parameters_from_json(detail::parse_cbor(bytes, where), params, where);
 }
 
 /// Saves `params` (and `meta`) to `path` atomically.
@@ -327,3 +276,9 @@ requires MutableParameterRange<R> nlohmann::json load_parameters(const std::file
 }
 
 }  // namespace apes::nn
+
+// The CBOR functions' definitions: inline here in a project that includes the headers only; this
+// project's build compiles them once (APES_PRECOMPILED_TRAINERS, apps/trainers/io.cpp).
+#ifndef APES_PRECOMPILED_TRAINERS
+#include "apes/nn/serialize-inl.hpp"
+#endif
