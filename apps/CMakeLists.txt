@@ -34,7 +34,8 @@ if(apes_cli_sources)
                             <filesystem> <string> <vector>)
   if(TARGET apes_stack)
     # The Stack domain's eleven trainers, compiled once beside the rest of the command
-    # (trainers/stack.hpp); bc_stack.cpp and transfer_stack.cpp see them as declarations.
+    # (trainers/stack.hpp); every unit that links it, stack.cpp itself included, sees them as
+    # declarations, and stack.cpp then writes the definitions.
     add_library(apes_stack_trainers STATIC ${CMAKE_CURRENT_SOURCE_DIR}/trainers/stack.cpp)
     target_link_libraries(apes_stack_trainers PUBLIC apes::stack apes_trainers apes_build_flags)
     target_compile_definitions(apes_stack_trainers PUBLIC APES_PRECOMPILED_STACK_TRAINERS=1)
