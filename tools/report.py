@@ -242,11 +242,17 @@ def check(text, ok):
     return f"- {'**holds**' if ok else '**does not hold**'}: {text}"
 
 
-def trend(text, m, keys, ok, name=lambda k: NAMES[k]):
+def trend(text, m, keys, ok, name=lambda k: NAMES[k], n=None):
     """A trend line: ok(m) when every key has a value in m (with those values in brackets),
-    "not measured" otherwise."""
+    "not measured" otherwise. n gives each key's number of seeds; when they differ, each value
+    says over how many seeds it is a mean."""
     have = all(m.get(k) is not None for k in keys)
-    detail = " (" + ", ".join(f"{name(k)} {m[k]:.2f}" for k in keys) + ")" if have else ""
+    counts = {n[k] for k in keys} if n and have else set()
+
+    def value(k):
+        over = f" over {n[k]} seed{'s' if n[k] != 1 else ''}" if len(counts) > 1 else ""
+        return f"{name(k)} {m[k]:.2f}{over}"
+    detail = " (" + ", ".join(value(k) for k in keys) + ")" if have else ""
     return check(text + detail, ok(m) if have else None)
 
 
@@ -254,9 +260,10 @@ def stack_trends(stage2):
     """Issue 6's reading of the paper's Stack column of Table 2 (blocks-4)."""
     t = "blocks-4"
     m = {k: mean_of(stage2, "stack", t, k) for k in TABLE2}
+    n = {k: len(returns(stage2, "stack", t, k)) for k in TABLE2}
 
     def line(text, keys, ok):
-        return trend(text, m, keys, ok)
+        return trend(text, m, keys, ok, n=n)
 
     abl = ["apes-h20", "apes-h10", "apes-h1", "apes-s", "apes-no-prior"]
     present = [k for k in abl if m[k] is not None]  # H10 is not among issue 6's methods
@@ -281,9 +288,10 @@ def corridor_trends(stage2):
     c = "corridor"
     m = {(t, k): mean_of(stage2, c, t, k) for t in ("sparse-2", "semi-sparse-4")
          for k in TABLE2 + TABLE3}
+    n = {key: len(returns(stage2, c, *key)) for key in m}
 
     def line(text, keys, ok):
-        return trend(text, m, keys, ok, name=lambda k: NAMES[k[1]])
+        return trend(text, m, keys, ok, name=lambda k: NAMES[k[1]], n=n)
 
     for t, target in (("sparse-2", 0.85), ("semi-sparse-4", 6.5)):
         k = (t, "apes")

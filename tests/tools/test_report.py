@@ -221,6 +221,19 @@ class ReportTest(unittest.TestCase):
         self.assertEqual(verdict("APES attends to less than APES-H1"), "- **does not hold**")
         self.assertEqual(verdict("Table 5 on sparse-2"), "- **holds**")
 
+    def test_a_trend_over_unequal_seed_counts_says_so(self):
+        def line(text, start):
+            return [l for l in text.splitlines() if start in l][0]
+        text, _ = self.report(self.sweep)  # 3 seeds of every method: no counts in the line
+        self.assertNotIn(" seed", line(text, "APES-H1-flat < APES-H1-KL-a"))
+        shutil.rmtree(os.path.join(self.sweep, "corridor", "semi-sparse-4", "apes-h1-flat",
+                                   "seed-1"))
+        shutil.rmtree(os.path.join(self.sweep, "corridor", "semi-sparse-4", "apes-h1-flat",
+                                   "seed-2"))
+        text, _ = self.report(self.sweep)
+        self.assertIn("(APES-H1-flat 1.00 over 1 seed, APES-H1-KL-a 5.00 over 3 seeds, "
+                      "APES-H1 5.50 over 3 seeds)", line(text, "APES-H1-flat < APES-H1-KL-a"))
+
     def test_figures_are_drawn_and_linked(self):
         text, _ = self.report(self.sweep)
         plots = os.path.join(self.tmp, "plots")
