@@ -133,6 +133,7 @@ int run_bc_on(const BcOptions& o) {
   io::ProgressOptions po;
   po.label = "stage 1";
   po.unit = "updates";
+  po.first_step = trainer->updates();  // a resumed run's rate counts the updates it makes
   io::Progress progress(total, po);
   try {
     trainer->train(

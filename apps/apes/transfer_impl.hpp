@@ -186,13 +186,13 @@ nlohmann::json transfer_on(const TransferOptions& o) {
   }
   const std::filesystem::path out(o.out);
   const io::CheckpointKind state_kind{"apes.stage2-state", 1, o.env};
-  const nlohmann::json run_info = {{"method", o.method},
-                                   {"env", o.env},
-                                   {"task", o.task},
-                                   {"from", needs_stage1 ? o.from : std::string()},
-                                   {"from_checkpoint", needs_stage1
-                                                           ? transfer_detail::stage1_fingerprint(o.from)
-                                                           : std::string()}};
+  const nlohmann::json run_info = {
+      {"method", o.method},
+      {"env", o.env},
+      {"task", o.task},
+      {"from", needs_stage1 ? o.from : std::string()},
+      {"from_checkpoint",
+       needs_stage1 ? transfer_detail::stage1_fingerprint(o.from) : std::string()}};
   // The trainer is built from the command's options either way (the same construction); a
   // resumed run then replaces its whole state with the saved one.
   methods::Transfer<E, M, D> trainer(cfg, E::transfer_task(o.task),
@@ -222,6 +222,7 @@ nlohmann::json transfer_on(const TransferOptions& o) {
   io::ProgressOptions po;
   po.label = "stage 2 " + o.method;
   po.unit = "env steps";
+  po.first_step = trainer.env_steps();  // a resumed run's rate counts the steps it makes
   io::Progress progress(cfg.env_steps, po);
   try {
     trainer.train(

@@ -23,6 +23,7 @@
 #include <fstream>
 #include <iostream>
 #include <random>
+#include <regex>
 #include <sstream>
 #include <string>
 #include <thread>
@@ -121,6 +122,10 @@ void kill_and_resume(const std::vector<std::string>& args, const std::string& re
   INFO(r.out);
   REQUIRE(r.code == 0);
   CHECK(has(r.out, "resuming at"));
+  // The summary's rate counts only the steps made after the resume, and says where it resumed.
+  std::smatch m;
+  REQUIRE(std::regex_search(r.out, m, std::regex("resuming at (?:env step|update) ([0-9]+)")));
+  if (m[1] != "0") CHECK(has(r.out, ", resumed at " + m[1].str() + ")"));
   fs::remove(dir.string() + ".log");
 }
 

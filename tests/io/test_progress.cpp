@@ -119,6 +119,31 @@ TEST_CASE("finish prints one summary line with the mean rate") {
   CHECK(count(out.str(), '\n') == 1);
 }
 
+TEST_CASE("a resumed run's rate, ETA and summary count only the steps since the resume") {
+  FakeClock clock;
+  std::ostringstream out;
+  ProgressOptions o = plain(10);
+  o.first_step = 600;
+  Progress p(1000, o, out, clock.fn());
+  CHECK(p.step() == 600);
+  clock.t += 10;
+  p.update(700);  // 100 steps in 10 s, not 700
+  CHECK(p.rate() == Approx(10.0));
+  CHECK(p.eta() == Approx(30.0));
+  CHECK(out.str() == "stage 1  700/1000  70.0%  10.0 steps/s  elapsed 0:10  ETA 0:30\n");
+  clock.t += 30;
+  p.update(1000);
+  p.finish();
+  CHECK_THAT(out.str(),
+             Contains("stage 1 done: 1000/1000 steps in 0:40 (10.0 steps/s, resumed at 600)\n"));
+  ProgressOptions bad = plain(10);
+  bad.first_step = 1001;
+  CHECK_THROWS_WITH(Progress(1000, bad, out, clock.fn()),
+                    Contains("first_step 1001 is outside [0, 1000]"));
+  bad.first_step = -1;
+  CHECK_THROWS_WITH(Progress(1000, bad, out, clock.fn()), Contains("first_step -1"));
+}
+
 TEST_CASE("in tty mode one line is redrawn in place and padded over a longer previous line") {
   FakeClock clock;
   std::ostringstream out;

@@ -93,6 +93,8 @@ struct ProgressOptions {
   double smoothing = 0.3;       // weight of the newest sample in the rate's moving average
   int digits = 4;               // significant digits of named values
   int width = 0;                // tty line width; 0: ask the terminal (fallback 120)
+  std::int64_t first_step = 0;  // steps already done when this Progress starts (a resumed run):
+                                // rates, ETA and the summary count only the steps after it
 };
 
 class Progress {
@@ -106,6 +108,11 @@ class Progress {
       throw Error("Progress smoothing must be in (0, 1]", "apes::io::Progress");
     tty_ = opt_.mode == ProgressOptions::Mode::tty ||
            (opt_.mode == ProgressOptions::Mode::automatic && stream_is_terminal(out));
+    if (opt_.first_step < 0 || (total_ > 0 && opt_.first_step > total_))
+      throw Error("Progress first_step " + std::to_string(opt_.first_step) + " is outside [0, " +
+                      std::to_string(std::max<std::int64_t>(total_, 0)) + "]",
+                  "apes::io::Progress");
+    step_ = sample_step_ = opt_.first_step;
     start_ = clock_();
     sample_t_ = last_print_ = start_;
   }
@@ -140,7 +147,8 @@ class Progress {
   /// update(current + n).
   void advance(std::int64_t n = 1) { update(step_ + n); }
 
-  /// Prints the final summary line (once): steps done, elapsed time, mean rate, named values.
+  /// Prints the final summary line (once): steps done, elapsed time, mean rate (of the steps since
+  /// `first_step`), named values.
   void finish() {
     if (finished_) return;
     finished_ = true;
@@ -182,17 +190,21 @@ class Progress {
     s.append(s.empty() ? "done: " : " done: ").append(std::to_string(step_));
     if (total_ > 0) s.append("/").append(std::to_string(total_));
     s.append(" ").append(opt_.unit).append(" in ").append(format_duration(elapsed()));
-    const double mean = elapsed() > 0 ? static_cast<double>(step_) / elapsed() : 0.0;
-    s.append(" (").append(format_rate(mean)).append(" ").append(opt_.unit).append("/s)");
+    const double mean =
+        elapsed() > 0 ? static_cast<double>(step_ - opt_.first_step) / elapsed() : 0.0;
+    s.append(" (").append(format_rate(mean)).append(" ").append(opt_.unit).append("/s");
+    if (opt_.first_step > 0) s.append(", resumed at ").append(std::to_string(opt_.first_step));
+    s.append(")");
     append_values(s);
     return s;
   }
 
   /// Smoothed steps per second (before the first sample: the mean so far; NaN at time zero).
+  /// Only steps after `first_step` count.
   double rate() const {
     if (has_rate_) return rate_;
     const double e = elapsed();
-    return e > 0 ? static_cast<double>(step_) / e : std::nan("");
+    return e > 0 ? static_cast<double>(step_ - opt_.first_step) / e : std::nan("");
   }
   /// Seconds left at the current rate (NaN when unknown).
   double eta() const {
