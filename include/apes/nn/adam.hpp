@@ -10,6 +10,8 @@
 // every later call must pass a list of the same length and shapes (checked).
 #pragma once
 
+#include <Eigen/Core>
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <string>
@@ -88,25 +90,38 @@ class Adam {
     const S decay = static_cast<S>(1.0 - config_.lr * config_.weight_decay);
     std::size_t i = 0;
     for (auto* p : params) {
-      auto m = m_[i].array();
-      auto v = v_[i].array();
-      auto w = p->value.array();
+      S* w = p->value.data();
+      const S* g = p->grad.data();
+      S* m = m_[i].data();
+      S* v = v_[i].data();
       ++i;
-      if (config_.weight_decay > 0 && config_.decoupled_weight_decay) w *= decay;
-      if (config_.weight_decay > 0 && !config_.decoupled_weight_decay) {
-        const auto g = p->grad.array() + wd * w;
-        m = b1 * m + (S(1) - b1) * g;
-        v = b2 * v + (S(1) - b2) * g.square();
-      } else {
-        const auto g = p->grad.array();
-        m = b1 * m + (S(1) - b1) * g;
-        v = b2 * v + (S(1) - b2) * g.square();
+      // Chunk by chunk, so each chunk of the four arrays is still in L1 for the next of the
+      // three passes (a 512 x 512 layer's are 4 MiB together, more than L2). A chunk starts at a
+      // multiple of 16 scalars of an aligned array, so every element is computed by the same
+      // (packet or scalar) code as in one pass over the whole array: the same bits.
+      const Index size = p->value.size();
+      for (Index k = 0; k < size; k += kChunk) {
+        const Index len = std::min(kChunk, size - k);
+        Eigen::Map<Array> wk(w + k, len), mk(m + k, len), vk(v + k, len);
+        const Eigen::Map<const Array> gk(g + k, len);
+        if (config_.weight_decay > 0 && config_.decoupled_weight_decay) wk *= decay;
+        if (config_.weight_decay > 0 && !config_.decoupled_weight_decay) {
+          const auto gd = gk + wd * wk;
+          mk = b1 * mk + (S(1) - b1) * gd;
+          vk = b2 * vk + (S(1) - b2) * gd.square();
+        } else {
+          mk = b1 * mk + (S(1) - b1) * gk;
+          vk = b2 * vk + (S(1) - b2) * gk.square();
+        }
+        wk -= step_size * mk / (vk.sqrt() * inv_sqrt_bc2 + eps);
       }
-      w -= step_size * m / (v.sqrt() * inv_sqrt_bc2 + eps);
     }
   }
 
  private:
+  using Array = Eigen::Array<S, Eigen::Dynamic, 1>;
+  static constexpr Index kChunk = 512;  // scalars per chunk: 4 arrays x 2 KiB (float) in L1
+
   template <class R>
   void init_state(const R& params) {
     if (m_.empty()) {
