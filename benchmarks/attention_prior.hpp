@@ -141,7 +141,7 @@ class ApesStep {
     return loss.value()(0, 0);
   }
   void adam_step() {
-    opt_.step(net_.parameters());
+    opt_.step(net_.parameters(), tape_.gemm_workspace());
     auto mask = net_.mask_parameters();
     if (!mask.empty()) mask_opt_.step(mask);
   }

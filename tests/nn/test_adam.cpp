@@ -1,5 +1,7 @@
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <string>
+#include <vector>
 
 #include "apes/nn.hpp"
 
@@ -112,4 +114,54 @@ TEST_CASE("Adam refuses a parameter list that changed since the first step") {
   Parameter<double> c("c", 3, 2);
   CHECK_THROWS_WITH(adam.step(ParameterList<double>{&a, &c}), Catch::Contains("'c'"));
   CHECK_THROWS_AS(Adam<double>(AdamConfig{.beta1 = 1.0}), apes::Error);
+}
+
+TEST_CASE("Adam split over two threads gives the one-thread result bit for bit") {
+  // Big enough to split (kParallelMin scalars), with sizes that are not multiples of a chunk.
+  const Index rows[] = {300, 1, 129, 3};
+  const Index cols[] = {300, 37, 7, 1};
+  for (const bool coupled : {false, true}) {
+    INFO("coupled weight decay " << coupled);
+    const AdamConfig config{.lr = 0.01, .weight_decay = coupled ? 0.1 : 0.0};
+    std::vector<Parameter<float>> one, two;
+    one.reserve(4);
+    two.reserve(4);
+    for (std::size_t i = 0; i < 4; ++i) {
+      Matrix<float> init(rows[i], cols[i]);
+      for (Index j = 0; j < init.size(); ++j) init.data()[j] = std::cos(0.37f * float(j + i));
+      one.emplace_back("p" + std::to_string(i), init);
+      two.emplace_back("p" + std::to_string(i), init);
+    }
+    ParameterList<float> l1, l2;
+    for (std::size_t i = 0; i < 4; ++i) {
+      l1.push_back(&one[i]);
+      l2.push_back(&two[i]);
+    }
+    Index total = 0;
+    for (auto* p : l1) total += p->value.size();
+    REQUIRE(total >= Adam<float>::kParallelMin);
+    Adam<float> a1(config), a2(config);
+    apes::ad::GemmWorkspace<float> ws;
+    const int threads = Eigen::nbThreads();
+    for (int t = 0; t < 4; ++t) {
+      for (std::size_t i = 0; i < 4; ++i)
+        for (Index j = 0; j < one[i].grad.size(); ++j)
+          one[i].grad.data()[j] = two[i].grad.data()[j] = std::sin(0.11f * float(j) + float(t));
+      Eigen::setNbThreads(1);
+      a1.step(l1);
+      Eigen::setNbThreads(2);
+#ifdef EIGEN_HAS_OPENMP
+      REQUIRE(Eigen::nbThreads() == 2);  // the split path runs
+#endif
+      a2.step(l2, ws);
+    }
+    Eigen::setNbThreads(threads);
+    for (std::size_t i = 0; i < 4; ++i) {
+      INFO(one[i].name);
+      CHECK(one[i].value == two[i].value);
+      CHECK(a1.first_moments()[i] == a2.first_moments()[i]);
+      CHECK(a1.second_moments()[i] == a2.second_moments()[i]);
+    }
+    CHECK(one[0].value != Matrix<float>::Zero(300, 300));
+  }
 }

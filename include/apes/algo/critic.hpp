@@ -163,7 +163,7 @@ class DoubleCritic {
     const S value = loss.value()(0, 0);
     grad_norm_ = config_.grad_clip > 0 ? nn::clip_grad_norm(params_, config_.grad_clip)
                                        : nn::grad_norm(params_);
-    if (std::isfinite(value) && std::isfinite(grad_norm_)) opt_.step(params_);
+    if (std::isfinite(value) && std::isfinite(grad_norm_)) opt_.step(params_, tape_.gemm_workspace());
     return value;
   }
 

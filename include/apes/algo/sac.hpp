@@ -242,7 +242,7 @@ class Sac {
     const auto q = critic_.q_fixed(tape_, ad::concat_cols({x, smp.a}));
     const auto loss = ad::mean(logp * alpha - ad::minimum(q[0], q[1]));
     tape_.backward(loss);
-    actor_opt_.step(actor_params_);
+    actor_opt_.step(actor_params_, tape_.gemm_workspace());
     st.actor_loss = loss.value()(0, 0);
     const double mean_logp = double(logp.value().mean());
     st.entropy = -mean_logp;

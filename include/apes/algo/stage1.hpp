@@ -372,7 +372,7 @@ class Stage1 {
                         {"gradient norm", clipped_grad_norm(params)},
                         {"mask gradient norm", nn::grad_norm(mask)}},
                        step_name());
-    slot.opt.step(params);
+    slot.opt.step(params, prior_tape_.gemm_workspace());
     if (!mask.empty() && updates_ >= config_.mask_delay) slot.mask_opt.step(mask);
   }
 
@@ -745,7 +745,7 @@ void Stage1<E, PolicySpec, Methods...>::policy_pass(bool train, Rng& rng) {
                         {"loss", loss.value()(0, 0)},
                         {"gradient norm", clipped_grad_norm(params)}},
                        step_name());
-    policy_opt_.step(params);
+    policy_opt_.step(params, tape_.gemm_workspace());
   }
 }
 

@@ -1100,7 +1100,7 @@ void Stage2<E, PolicySpec, FlatSpec, M>::policy_step(const Forward& f, const Mat
                       {"kl_uniform", losses_.kl_uniform},
                       {"gradient norm", norm}},
                      step_name());
-  pi_opt_.step(trainable_);
+  pi_opt_.step(trainable_, tape_.gemm_workspace());
 }
 
 }  // namespace apes

@@ -18,6 +18,7 @@
 #include <utility>
 #include <vector>
 
+#include "apes/autodiff/gemm.hpp"
 #include "apes/core/error.hpp"
 #include "apes/core/types.hpp"
 #include "apes/nn/parameter.hpp"
@@ -78,49 +79,105 @@ class Adam {
   template <class R>
   requires MutableParameterRange<R>
   void step(R&& params) {
-    init_state(params);
-    ++t_;
-    const double bc1 = 1.0 - std::pow(config_.beta1, static_cast<double>(t_));
-    const double bc2 = 1.0 - std::pow(config_.beta2, static_cast<double>(t_));
-    const S b1 = static_cast<S>(config_.beta1), b2 = static_cast<S>(config_.beta2);
-    const S step_size = static_cast<S>(config_.lr / bc1);
-    const S inv_sqrt_bc2 = static_cast<S>(1.0 / std::sqrt(bc2));
-    const S eps = static_cast<S>(config_.eps);
-    const S wd = static_cast<S>(config_.weight_decay);
-    const S decay = static_cast<S>(1.0 - config_.lr * config_.weight_decay);
-    std::size_t i = 0;
-    for (auto* p : params) {
-      S* w = p->value.data();
-      const S* g = p->grad.data();
-      S* m = m_[i].data();
-      S* v = v_[i].data();
-      ++i;
-      // Chunk by chunk, so each chunk of the four arrays is still in L1 for the next of the
-      // three passes (a 512 x 512 layer's are 4 MiB together, more than L2). A chunk starts at a
-      // multiple of 16 scalars of an aligned array, so every element is computed by the same
-      // (packet or scalar) code as in one pass over the whole array: the same bits.
-      const Index size = p->value.size();
-      for (Index k = 0; k < size; k += kChunk) {
-        const Index len = std::min(kChunk, size - k);
-        Eigen::Map<Array> wk(w + k, len), mk(m + k, len), vk(v + k, len);
-        const Eigen::Map<const Array> gk(g + k, len);
-        if (config_.weight_decay > 0 && config_.decoupled_weight_decay) wk *= decay;
-        if (config_.weight_decay > 0 && !config_.decoupled_weight_decay) {
-          const auto gd = gk + wd * wk;
-          mk = b1 * mk + (S(1) - b1) * gd;
-          vk = b2 * vk + (S(1) - b2) * gd.square();
-        } else {
-          mk = b1 * mk + (S(1) - b1) * gk;
-          vk = b2 * vk + (S(1) - b2) * gk.square();
-        }
-        wk -= step_size * mk / (vk.sqrt() * inv_sqrt_bc2 + eps);
-      }
-    }
+    prepare(params);
+    run_chunks(0, chunks_);
   }
+  /// The same update, with the chunks split over `ws`'s helper threads when Eigen::nbThreads()
+  /// is above 1 and the parameters hold at least kParallelMin scalars (a tape's workspace:
+  /// Tape::gemm_workspace(), whose helpers are idle between products). Each chunk is computed
+  /// by the same code whichever thread runs it, so the result is the one-thread result, bit for
+  /// bit.
+  template <class R>
+  requires MutableParameterRange<R>
+  void step(R&& params, ad::GemmWorkspace<S>& ws) {
+    prepare(params);
+    const int threads = Eigen::nbThreads();
+    if (threads <= 1 || scalars_ < kParallelMin) {
+      run_chunks(0, chunks_);
+      return;
+    }
+    auto panel = [](void* ctx, int t) {
+      Adam& self = *static_cast<Adam*>(ctx);
+      const Index per = (self.chunks_ + self.panels_ - 1) / self.panels_;
+      self.run_chunks(std::min(self.chunks_, per * t), std::min(self.chunks_, per * (t + 1)));
+    };
+    panels_ = threads;
+    ws.pool(threads - 1).run(panel, this, threads);
+  }
+
+  /// Scalars at or above which step(params, ws) splits the work over threads.
+  static constexpr Index kParallelMin = Index(1) << 16;
 
  private:
   using Array = Eigen::Array<S, Eigen::Dynamic, 1>;
   static constexpr Index kChunk = 512;  // scalars per chunk: 4 arrays x 2 KiB (float) in L1
+
+  /// One parameter's arrays, and the index of its first chunk among all parameters' chunks.
+  struct Slice {
+    S* w;
+    const S* g;
+    S* m;
+    S* v;
+    Index size, first_chunk;
+  };
+
+  /// Checks the list, counts the step and lays out the chunks of this step's parameters.
+  template <class R>
+  void prepare(R& params) {
+    init_state(params);
+    ++t_;
+    const double bc1 = 1.0 - std::pow(config_.beta1, static_cast<double>(t_));
+    const double bc2 = 1.0 - std::pow(config_.beta2, static_cast<double>(t_));
+    b1_ = static_cast<S>(config_.beta1);
+    b2_ = static_cast<S>(config_.beta2);
+    step_size_ = static_cast<S>(config_.lr / bc1);
+    inv_sqrt_bc2_ = static_cast<S>(1.0 / std::sqrt(bc2));
+    eps_ = static_cast<S>(config_.eps);
+    wd_ = static_cast<S>(config_.weight_decay);
+    decay_ = static_cast<S>(1.0 - config_.lr * config_.weight_decay);
+    slices_.clear();  // keeps its capacity: no allocation after the first step
+    chunks_ = 0;
+    scalars_ = 0;
+    std::size_t i = 0;
+    for (auto* p : params) {
+      const Index size = p->value.size();
+      slices_.push_back(
+          {p->value.data(), p->grad.data(), m_[i].data(), v_[i].data(), size, chunks_});
+      ++i;
+      chunks_ += (size + kChunk - 1) / kChunk;
+      scalars_ += size;
+    }
+  }
+
+  /// Updates chunks [lo, hi) of the laid-out parameters. Chunk by chunk, so each chunk of the four
+  /// arrays is still in L1 for the next of the three passes (a 512 x 512 layer's are 4 MiB
+  /// together, more than L2). A chunk starts at a multiple of 16 scalars of an aligned array, so
+  /// every element is computed by the same (packet or scalar) code as in one pass over the whole
+  /// array: the same bits.
+  void run_chunks(Index lo, Index hi) {
+    const bool coupled = config_.weight_decay > 0 && !config_.decoupled_weight_decay;
+    const bool decoupled = config_.weight_decay > 0 && config_.decoupled_weight_decay;
+    for (const Slice& sl : slices_) {
+      const Index n = (sl.size + kChunk - 1) / kChunk;
+      const Index from = std::max(lo, sl.first_chunk), to = std::min(hi, sl.first_chunk + n);
+      for (Index c = from; c < to; ++c) {
+        const Index k = (c - sl.first_chunk) * kChunk;
+        const Index len = std::min(kChunk, sl.size - k);
+        Eigen::Map<Array> wk(sl.w + k, len), mk(sl.m + k, len), vk(sl.v + k, len);
+        const Eigen::Map<const Array> gk(sl.g + k, len);
+        if (decoupled) wk *= decay_;
+        if (coupled) {
+          const auto gd = gk + wd_ * wk;
+          mk = b1_ * mk + (S(1) - b1_) * gd;
+          vk = b2_ * vk + (S(1) - b2_) * gd.square();
+        } else {
+          mk = b1_ * mk + (S(1) - b1_) * gk;
+          vk = b2_ * vk + (S(1) - b2_) * gk.square();
+        }
+        wk -= step_size_ * mk / (vk.sqrt() * inv_sqrt_bc2_ + eps_);
+      }
+    }
+  }
 
   template <class R>
   void init_state(const R& params) {
@@ -147,6 +204,11 @@ class Adam {
   AdamConfig config_;
   std::vector<Matrix<S>> m_, v_;
   std::int64_t t_ = 0;
+  // This step's layout and constants (prepare()), read by the chunks' threads.
+  std::vector<Slice> slices_;
+  Index chunks_ = 0, scalars_ = 0;
+  int panels_ = 1;
+  S b1_{}, b2_{}, step_size_{}, inv_sqrt_bc2_{}, eps_{}, wd_{}, decay_{};
 };
 
 }  // namespace apes::nn
