@@ -6,9 +6,11 @@ set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="${1:-$root/build-asan}"
 bash "$root/scripts/install-deps.sh"
+source "$root/scripts/generator.sh"
 jobs="$(nproc)"
 # The benchmarks are not tests; the examples and the apes command stay (the CLI tests run it).
-cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=Release -DAPES_SANITIZE=ON \
+# shellcheck disable=SC2046  # the generator option is two words or none
+cmake -S "$root" -B "$build" $(apes_generator "$build") -DCMAKE_BUILD_TYPE=Release -DAPES_SANITIZE=ON \
   -DAPES_BUILD_BENCHMARKS=OFF >/dev/null
 cmake --build "$build" -j "$jobs"
 export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1
