@@ -3,7 +3,7 @@
 # Idempotent: a second run installs nothing and says so.
 set -euo pipefail
 # libstb-dev: stb_image_write for `apes render` (PNG snapshots of the Stack domain, -lstb).
-# ninja-build: the build scripts' generator (scripts/generator.sh).
+# ninja-build: the build scripts' generator (scripts/configure.sh).
 packages=(build-essential cmake g++ pkg-config libeigen3-dev libbullet-dev catch2 libcli11-dev
           nlohmann-json3-dev libbenchmark-dev libopenblas-dev libstb-dev ninja-build)
 # Optional extras, any number of them (e.g. `install-deps.sh --mpi --plots`):

@@ -10,9 +10,8 @@ set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="$root/build"
 bash "$root/scripts/install-deps.sh" --mpi
-source "$root/scripts/generator.sh"
-# shellcheck disable=SC2046  # the generator option is two words or none
-cmake -S "$root" -B "$build" $(apes_generator "$build") -DCMAKE_BUILD_TYPE=Release -DAPES_WITH_MPI=ON >/dev/null
+source "$root/scripts/configure.sh"
+apes_configure "$build" -DCMAKE_BUILD_TYPE=Release -DAPES_WITH_MPI=ON
 cmake --build "$build" -j "$(nproc)" --target apes_cli
 exec "$build/bin/apes" run --env corridor --task sparse-2 --method apes --method rec-sac \
   --preset quick --seed 0 --out "$root/runs/main" "$@"

@@ -6,12 +6,10 @@ set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="${1:-$root/build-asan}"
 bash "$root/scripts/install-deps.sh"
-source "$root/scripts/generator.sh"
+source "$root/scripts/configure.sh"
 jobs="$(nproc)"
 # The benchmarks are not tests; the examples and the apes command stay (the CLI tests run it).
-# shellcheck disable=SC2046  # the generator option is two words or none
-cmake -S "$root" -B "$build" $(apes_generator "$build") -DCMAKE_BUILD_TYPE=Release -DAPES_SANITIZE=ON \
-  -DAPES_BUILD_BENCHMARKS=OFF >/dev/null
+apes_configure "$build" -DCMAKE_BUILD_TYPE=Release -DAPES_SANITIZE=ON -DAPES_BUILD_BENCHMARKS=OFF
 cmake --build "$build" -j "$jobs"
 export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1
 export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1

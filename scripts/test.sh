@@ -7,9 +7,8 @@ set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="${1:-$root/build}"
 bash "$root/scripts/install-deps.sh" --mpi --plots
-source "$root/scripts/generator.sh"
+source "$root/scripts/configure.sh"
 jobs="$(nproc)"
-# shellcheck disable=SC2046  # the generator option is two words or none
-cmake -S "$root" -B "$build" $(apes_generator "$build") -DCMAKE_BUILD_TYPE=Release -DAPES_WITH_MPI=ON >/dev/null
+apes_configure "$build" -DCMAKE_BUILD_TYPE=Release -DAPES_WITH_MPI=ON
 cmake --build "$build" -j "$jobs"
 ctest --test-dir "$build" --output-on-failure -j "$jobs"
