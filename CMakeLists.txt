@@ -74,16 +74,29 @@ endif()
 # Stage 1 of methods::Stage1Priors and stage 2 of every method on CorridorMaze, for the command, the
 # examples and the tests: apes/methods/trainers.hpp lists them once, as definitions in
 # apps/trainers/corridor.cpp and as declarations everywhere else. It is a build-time library only:
-# the installed toolkit stays header-only. One translation unit for the trainers (76 s of CPU on
-# the 2026-12-21 machine, against 274 s of wall time for three units with a precompiled header),
-# one for the JSON file and config functions (apps/trainers/io.cpp) and one for the autodiff ops
+# the installed toolkit stays header-only. One translation unit for the trainers, one for the JSON
+# file and config functions (apps/trainers/io.cpp) and one for the autodiff ops
 # (apps/trainers/autodiff.cpp), which compile beside it (docs/performance.md, "Compile time"). The
 # benchmarks link it too, for the ops.
+#
+# With the command and the Stack domain, the Stack domain's eleven trainers (apps/trainers/stack.hpp)
+# join CorridorMaze's in that one unit (a unity group): the two lists share the critic, the
+# optimiser, the networks and the checkpoint code, which one unit compiles once (51 s of CPU against
+# 35 + 38 s as two units). The library then links Bullet, and every unit that links it sees the
+# Stack trainers as declarations (APES_PRECOMPILED_STACK_TRAINERS).
 if(APES_BUILD_EXAMPLES OR APES_BUILD_TESTS OR APES_BUILD_BENCHMARKS)
   add_library(apes_trainers STATIC apps/trainers/corridor.cpp apps/trainers/io.cpp
               apps/trainers/autodiff.cpp)
   target_link_libraries(apes_trainers PUBLIC apes::apes apes_build_flags)
   target_compile_definitions(apes_trainers PUBLIC APES_PRECOMPILED_TRAINERS=1)
+  if(APES_BUILD_EXAMPLES AND APES_WITH_STACK)
+    target_sources(apes_trainers PRIVATE apps/trainers/stack.cpp)
+    target_link_libraries(apes_trainers PUBLIC apes::stack)
+    target_compile_definitions(apes_trainers PUBLIC APES_PRECOMPILED_STACK_TRAINERS=1)
+    set_target_properties(apes_trainers PROPERTIES UNITY_BUILD ON UNITY_BUILD_MODE GROUP)
+    set_source_files_properties(apps/trainers/corridor.cpp apps/trainers/stack.cpp
+                                PROPERTIES UNITY_GROUP trainers)
+  endif()
 endif()
 
 if(APES_BUILD_EXAMPLES)

@@ -28,18 +28,23 @@ if(apes_cli_sources)
   add_executable(apes_cli ${apes_cli_sources})
   set_target_properties(apes_cli PROPERTIES OUTPUT_NAME apes RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
   target_link_libraries(apes_cli PRIVATE apes::apes apes_trainers apes_build_flags CLI11::CLI11 nlohmann_json::nlohmann_json)
-  # Every source of the command parses CLI11, nlohmann/json and Eigen: parse them once. A
-  # precompiled header changes no generated code.
-  target_precompile_headers(apes_cli PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp> <Eigen/Core>
-                            <filesystem> <string> <vector>)
+  # One translation unit (APES_UNITY_CLI, on by default): every source of the command generates
+  # the same CLI11 code (option parsing, the virtual members of its formatter and config classes),
+  # the same JSON and checkpoint code and, for the Stack sources, Bullet's; one unit compiles it
+  # once. The eleven sources took 51 s of CPU as one unit against 92 s as the three groups and
+  # sac.cpp before (docs/performance.md, "Compile time"). The price is in rebuilds: an edit to any
+  # source of the command recompiles the whole unit.
+  option(APES_UNITY_CLI "Compile the apes command's sources as one translation unit" ON)
+  set_target_properties(apes_cli PROPERTIES UNITY_BUILD ${APES_UNITY_CLI} UNITY_BUILD_BATCH_SIZE 0)
+  if(NOT APES_UNITY_CLI)
+    # Each source then parses CLI11, nlohmann/json and Eigen: parse them once. A precompiled
+    # header changes no generated code. (One unity unit would build the header for itself alone.)
+    target_precompile_headers(apes_cli PRIVATE <CLI/CLI.hpp> <nlohmann/json.hpp> <Eigen/Core>
+                              <filesystem> <string> <vector>)
+  endif()
   if(TARGET apes_stack)
-    # The Stack domain's eleven trainers, compiled once beside the rest of the command
-    # (trainers/stack.hpp); every unit that links it, stack.cpp itself included, sees them as
-    # declarations, and stack.cpp then writes the definitions.
-    add_library(apes_stack_trainers STATIC ${CMAKE_CURRENT_SOURCE_DIR}/trainers/stack.cpp)
-    target_link_libraries(apes_stack_trainers PUBLIC apes::stack apes_trainers apes_build_flags)
-    target_compile_definitions(apes_stack_trainers PUBLIC APES_PRECOMPILED_STACK_TRAINERS=1)
-    target_link_libraries(apes_cli PRIVATE apes::stack apes_stack_trainers)
+    # apes_trainers holds the Stack domain's trainers too (the top-level CMakeLists.txt).
+    target_link_libraries(apes_cli PRIVATE apes::stack)
     target_compile_definitions(apes_cli PRIVATE APES_CLI_WITH_STACK=1)
   endif()
   if(apes_cli_render)
@@ -47,17 +52,5 @@ if(apes_cli_sources)
     target_include_directories(apes_cli PRIVATE ${APES_STB_INCLUDE_DIR})
     target_link_libraries(apes_cli PRIVATE ${APES_STB_LIBRARY})
   endif()
-  # Unity groups (APES_UNITY_CLI): sources that share the same CLI11, JSON and checkpoint code are
-  # compiled as one translation unit per group, so that code is generated once per group instead
-  # of once per file; sac.cpp stays alone (docs/performance.md, "Compile time").
-  option(APES_UNITY_CLI "Compile the apes command's sources in three unity groups" ON)
-  set_target_properties(apes_cli PROPERTIES UNITY_BUILD ${APES_UNITY_CLI} UNITY_BUILD_MODE GROUP)
-  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/apes/main.cpp
-    ${CMAKE_CURRENT_SOURCE_DIR}/apes/run.cpp ${CMAKE_CURRENT_SOURCE_DIR}/apes/expert.cpp
-    ${CMAKE_CURRENT_SOURCE_DIR}/apes/sweep.cpp PROPERTIES UNITY_GROUP glue)
-  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/apes/transfer.cpp
-    ${CMAKE_CURRENT_SOURCE_DIR}/apes/bc.cpp PROPERTIES UNITY_GROUP corridor)
-  set_source_files_properties(${apes_cli_stack_sources} ${apes_cli_render_sources}
-    PROPERTIES UNITY_GROUP stack)
   install(TARGETS apes_cli RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 endif()

@@ -1,7 +1,7 @@
 find_package(Catch2 2 REQUIRED)
 include(Catch)
 
-option(APES_UNITY_TESTS "Compile each test layer (tests/<layer>/) as one translation unit" ON)
+option(APES_UNITY_TESTS "Compile each test executable (a group of layers) as one translation unit" ON)
 
 # One Catch2 main, compiled once.
 add_library(apes_catch_main STATIC catch_main.cpp)
@@ -14,31 +14,86 @@ set(APES_TEST_OPTIMIZATION "-O1" CACHE STRING
     "Optimisation flag of the tests' own code, after the build type's (empty: the build type's)")
 target_compile_options(apes_catch_main PUBLIC ${APES_TEST_OPTIMIZATION})
 
-# Each folder under tests/ that holds test_*.cpp files is one test executable, named for the layer
-# (tests/autodiff/*.cpp -> apes_test_autodiff). Adding a test file needs no edit here.
+# Each folder under tests/ that holds test_*.cpp files is a layer, whose test cases ctest names
+# "<layer>/<test case>". Layers are compiled in groups: one test executable per group
+# (apes_tests_<group>), and with APES_UNITY_TESTS one translation unit, because the layers of a
+# group instantiate the same code (Catch2's assertions, Eigen's kernels, the tape, the networks, the
+# JSON and checkpoint code), which one unit compiles once: core to autodiff took 37 s of CPU as one
+# unit against 57 s as seven, nn to stage2 32 s against 60 s (docs/performance.md, "Compile
+# time"). A layer named in no group is an executable of its own (apes_test_<layer>), so adding a
+# test file or folder needs no edit here. autodiff_alloc stays alone: it replaces operator new
+# for its whole executable. nn and dist are in different groups: each includes
+# nn/allocation_counter.hpp, which replaces malloc for its executable.
+set(apes_test_groups
+  "units: core data igf env dist policy autodiff"
+  "training: nn io stage1 stage2"
+  "commands: cli stack")
 file(GLOB apes_test_dirs LIST_DIRECTORIES true CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*)
+set(apes_test_layers)
 foreach(dir ${apes_test_dirs})
-  if(NOT IS_DIRECTORY ${dir})
+  get_filename_component(layer ${dir} NAME)
+  file(GLOB sources CONFIGURE_DEPENDS ${dir}/test_*.cpp)
+  if(NOT IS_DIRECTORY ${dir} OR NOT sources)
     continue()
   endif()
-  get_filename_component(layer ${dir} NAME)
   if(layer STREQUAL "stack" AND NOT TARGET apes::stack)
     continue()  # the Bullet Stack domain's tests need apes::stack (APES_WITH_STACK=ON)
   endif()
-  file(GLOB sources CONFIGURE_DEPENDS ${dir}/test_*.cpp)
-  if(NOT sources)
-    continue()
+  list(APPEND apes_test_layers ${layer})
+endforeach()
+set(apes_grouped_layers)
+foreach(group ${apes_test_groups})
+  string(REGEX REPLACE ":.*" "" name "${group}")
+  string(REGEX REPLACE ".*: *" "" members "${group}")
+  separate_arguments(members)
+  set(apes_group_${name})
+  foreach(layer ${members})
+    if(layer IN_LIST apes_test_layers)
+      list(APPEND apes_group_${name} ${layer})
+      list(APPEND apes_grouped_layers ${layer})
+    endif()
+  endforeach()
+endforeach()
+set(apes_test_targets)
+foreach(layer ${apes_test_layers})
+  if(NOT layer IN_LIST apes_grouped_layers)
+    set(apes_group_${layer} ${layer})
+    list(APPEND apes_test_targets "apes_test_${layer}=${layer}")
   endif()
-  add_executable(apes_test_${layer} ${sources})
-  target_link_libraries(apes_test_${layer} PRIVATE apes_catch_main)
-  # One translation unit per layer (APES_UNITY_TESTS): the layer's files instantiate the same
-  # templates (Eigen's kernels, the tape, the trainers), which a unity build compiles once.
-  set_target_properties(apes_test_${layer} PROPERTIES UNITY_BUILD ${APES_UNITY_TESTS}
+endforeach()
+foreach(group ${apes_test_groups})
+  string(REGEX REPLACE ":.*" "" name "${group}")
+  if(apes_group_${name})
+    list(APPEND apes_test_targets "apes_tests_${name}=${name}")
+  endif()
+endforeach()
+
+foreach(entry ${apes_test_targets})
+  string(REGEX REPLACE "=.*" "" apes_test_target "${entry}")
+  string(REGEX REPLACE ".*=" "" name "${entry}")
+  set(sources)
+  foreach(layer ${apes_group_${name}})
+    file(GLOB layer_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${layer}/test_*.cpp)
+    list(APPEND sources ${layer_sources})
+  endforeach()
+  add_executable(${apes_test_target} ${sources})
+  target_link_libraries(${apes_test_target} PRIVATE apes_catch_main)
+  set_target_properties(${apes_test_target} PROPERTIES UNITY_BUILD ${APES_UNITY_TESTS}
                         UNITY_BUILD_BATCH_SIZE 0)
-  if(EXISTS ${dir}/extra.cmake)
-    include(${dir}/extra.cmake)  # a layer's own needs (libraries, definitions)
-  endif()
-  catch_discover_tests(apes_test_${layer} TEST_PREFIX "${layer}/")
+  foreach(layer ${apes_group_${name}})
+    if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${layer}/extra.cmake)
+      include(${CMAKE_CURRENT_SOURCE_DIR}/${layer}/extra.cmake)  # a layer's own needs
+    endif()
+    # The layer's test cases: Catch2 tags each with its file's name (-#, "[#test_rng]").
+    file(GLOB layer_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${layer}/test_*.cpp)
+    set(tags)
+    foreach(src ${layer_sources})
+      get_filename_component(stem ${src} NAME_WE)
+      list(APPEND tags "[#${stem}]")
+    endforeach()
+    list(JOIN tags "," spec)
+    catch_discover_tests(${apes_test_target} TEST_PREFIX "${layer}/" TEST_SPEC "-#" "${spec}")
+  endforeach()
 endforeach()
 
 # The consumer project: install apes into a scratch prefix, then build a separate project against it.

@@ -5,7 +5,8 @@
 // lists as declarations (so does this unit, before the definitions below), so each trainer is
 // compiled once (docs/performance.md, "Compile time"). All eleven are one translation unit: they
 // share most of their code (the critic, the tape's operations, Eigen's kernels), which one unit
-// compiles once.
+// compiles once; with the command and the Stack domain, the Stack domain's eleven (stack.cpp) join
+// them in the same unit (a unity group).
 #include "state.hpp"
 
 namespace apes {

@@ -1,8 +1,9 @@
-// The Stack domain's trainers, compiled once in the build's apes_stack_trainers library: stage 1
+// The Stack domain's trainers, compiled once in the build's apes_trainers library: stage 1
 // of methods::Stage1Priors and stage 2 of every method of methods::All on stack::Stack, pi^H's
 // history depth methods::kStackDepth, with their save_state() and load_state() for io's checkpoint
-// types. The library and the command's two Stack trainer sources (bc_stack.cpp,
-// transfer_stack.cpp) are compiled with APES_PRECOMPILED_STACK_TRAINERS and see declarations, as
+// types. The library and every unit that links it (the command's two Stack trainer sources,
+// bc_stack.cpp and transfer_stack.cpp, among them) are compiled with
+// APES_PRECOMPILED_STACK_TRAINERS and see declarations, as
 // apes/methods/trainers.hpp does for CorridorMaze; the library's source, stack.cpp, then writes the
 // definitions. Only the command uses these trainers, so the list is the build's, not the installed
 // toolkit's.
