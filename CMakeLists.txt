@@ -99,9 +99,11 @@ if(APES_BUILD_EXAMPLES OR APES_BUILD_TESTS OR APES_BUILD_BENCHMARKS)
   endif()
 endif()
 
+# The folders in the order Ninja starts their compiles (it runs them in the order of the build file,
+# longest path first only from Ninja 1.12): the command and the test executables, the longest
+# units, before the examples and benchmarks, which then fill both cores to the end of a -j2 build.
 if(APES_BUILD_EXAMPLES)
   add_subdirectory(apps)
-  add_subdirectory(examples)
   # `mpirun -n K apes sweep ...` (apps/apes/sweep.cpp): only the sweep touches MPI, and only when
   # started by an MPI launcher.
   if(APES_WITH_MPI AND TARGET apes_cli)
@@ -110,15 +112,18 @@ if(APES_BUILD_EXAMPLES)
     target_compile_definitions(apes_cli PRIVATE APES_WITH_MPI=1)
   endif()
 endif()
+if(APES_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(APES_BUILD_EXAMPLES)
+  add_subdirectory(examples)
+endif()
 if(APES_BUILD_BENCHMARKS)
   add_subdirectory(benchmarks)
 endif()
 if(APES_FUZZ)
   add_subdirectory(fuzz)
-endif()
-if(APES_BUILD_TESTS)
-  enable_testing()
-  add_subdirectory(tests)
 endif()
 
 # --- install and package config -------------------------------------------------------------

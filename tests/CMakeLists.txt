@@ -27,8 +27,8 @@ target_compile_options(apes_catch_main PUBLIC ${APES_TEST_OPTIMIZATION})
 # for its whole executable. nn and dist are in different groups: each includes
 # nn/allocation_counter.hpp, which replaces malloc for its executable.
 set(apes_test_groups
-  "units: core data igf env dist policy autodiff"
   "training: nn io stage1 stage2"
+  "units: core data igf env dist policy autodiff"
   "commands: cli stack")
 file(GLOB apes_test_dirs LIST_DIRECTORIES true CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*)
 set(apes_test_layers)
@@ -56,17 +56,19 @@ foreach(group ${apes_test_groups})
     endif()
   endforeach()
 endforeach()
+# The groups first, the largest first: Ninja starts their compiles first (the top-level
+# CMakeLists.txt).
 set(apes_test_targets)
-foreach(layer ${apes_test_layers})
-  if(NOT layer IN_LIST apes_grouped_layers)
-    set(apes_group_${layer} ${layer})
-    list(APPEND apes_test_targets "apes_test_${layer}=${layer}")
-  endif()
-endforeach()
 foreach(group ${apes_test_groups})
   string(REGEX REPLACE ":.*" "" name "${group}")
   if(apes_group_${name})
     list(APPEND apes_test_targets "apes_tests_${name}=${name}")
+  endif()
+endforeach()
+foreach(layer ${apes_test_layers})
+  if(NOT layer IN_LIST apes_grouped_layers)
+    set(apes_group_${layer} ${layer})
+    list(APPEND apes_test_targets "apes_test_${layer}=${layer}")
   endif()
 endforeach()
 
