@@ -84,6 +84,7 @@ foreach(entry ${apes_test_targets})
   target_link_libraries(${apes_test_target} PRIVATE apes_catch_main)
   set_target_properties(${apes_test_target} PROPERTIES UNITY_BUILD ${APES_UNITY_TESTS}
                         UNITY_BUILD_BATCH_SIZE 0)
+  set(stems)
   foreach(layer ${apes_group_${name}})
     if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${layer}/extra.cmake)
       include(${CMAKE_CURRENT_SOURCE_DIR}/${layer}/extra.cmake)  # a layer's own needs
@@ -93,6 +94,12 @@ foreach(entry ${apes_test_targets})
     set(tags)
     foreach(src ${layer_sources})
       get_filename_component(stem ${src} NAME_WE)
+      if(stem IN_LIST stems)
+        message(FATAL_ERROR "tests/${layer}/${stem}.cpp: another layer of ${apes_test_target} has "
+                "a file of the same name, and ctest tells the layers' tests apart by file name: "
+                "rename one of them")
+      endif()
+      list(APPEND stems ${stem})
       list(APPEND tags "[#${stem}]")
     endforeach()
     list(JOIN tags "," spec)
