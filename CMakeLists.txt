@@ -99,9 +99,10 @@ if(APES_BUILD_EXAMPLES OR APES_BUILD_TESTS OR APES_BUILD_BENCHMARKS)
   endif()
 endif()
 
-# The folders in the order Ninja starts their compiles (it runs them in the order of the build file,
-# longest path first only from Ninja 1.12): the command and the test executables, the longest
-# units, before the examples and benchmarks, which then fill both cores to the end of a -j2 build.
+# The folders in the order Ninja should start their compiles (Ninja 1.11, Debian 12's, starts ready
+# compiles in the order of the build file, which follows this one): the command and the test
+# executables, the longest units, before the examples and benchmarks, which then fill both cores
+# to the end of a -j2 build.
 if(APES_BUILD_EXAMPLES)
   add_subdirectory(apps)
   # `mpirun -n K apes sweep ...` (apps/apes/sweep.cpp): only the sweep touches MPI, and only when
