@@ -31,7 +31,7 @@ if(apes_cli_sources)
   # One translation unit (APES_UNITY_CLI, on by default): every source of the command generates
   # the same CLI11 code (option parsing, the virtual members of its formatter and config classes),
   # the same JSON and checkpoint code and, for the Stack sources, Bullet's; one unit compiles it
-  # once. The eleven sources took 51 s of CPU as one unit against 92 s as the three groups and
+  # once. The eleven sources took 51 s of CPU as one unit against 91 s as the three groups and
   # sac.cpp before (docs/performance.md, "Compile time"). The price is in rebuilds: an edit to any
   # source of the command recompiles the whole unit.
   option(APES_UNITY_CLI "Compile the apes command's sources as one translation unit" ON)

@@ -20,8 +20,8 @@ target_compile_options(apes_catch_main PUBLIC ${APES_TEST_OPTIMIZATION})
 # "<layer>/<test case>". Layers are compiled in groups: one test executable per group
 # (apes_tests_<group>), and with APES_UNITY_TESTS one translation unit, because the layers of a
 # group instantiate the same code (Catch2's assertions, Eigen's kernels, the tape, the networks, the
-# JSON and checkpoint code), which one unit compiles once: core to autodiff took 37 s of CPU as one
-# unit against 57 s as seven, nn to stage2 32 s against 60 s (docs/performance.md, "Compile
+# JSON and checkpoint code), which one unit compiles once: core to policy took 17 s of CPU as one
+# unit against 36 s as six, nn to stage2 32 s against 60 s (docs/performance.md, "Compile
 # time"). A layer named in no group is an executable of its own (apes_test_<layer>), so adding a
 # test file or folder needs no edit here. autodiff_alloc stays alone: it replaces operator new
 # for its whole executable. nn and dist are in different groups: each includes
@@ -42,57 +42,43 @@ foreach(dir ${apes_test_dirs})
     continue()  # the Bullet Stack domain's tests need apes::stack (APES_WITH_STACK=ON)
   endif()
   list(APPEND apes_test_layers ${layer})
+  set(apes_sources_${layer} ${sources})
 endforeach()
+# Each executable's layers (apes_layers_<target>), the groups first and the largest first: Ninja
+# starts their compiles first (the top-level CMakeLists.txt).
+set(apes_test_targets)
 set(apes_grouped_layers)
 foreach(group ${apes_test_groups})
   string(REGEX REPLACE ":.*" "" name "${group}")
   string(REGEX REPLACE ".*: *" "" members "${group}")
   separate_arguments(members)
-  set(apes_group_${name})
+  set(layers)
   foreach(layer ${members})
     if(layer IN_LIST apes_test_layers)
-      list(APPEND apes_group_${name} ${layer})
-      list(APPEND apes_grouped_layers ${layer})
+      list(APPEND layers ${layer})
     endif()
   endforeach()
-endforeach()
-# The groups first, the largest first: Ninja starts their compiles first (the top-level
-# CMakeLists.txt).
-set(apes_test_targets)
-foreach(group ${apes_test_groups})
-  string(REGEX REPLACE ":.*" "" name "${group}")
-  if(apes_group_${name})
-    list(APPEND apes_test_targets "apes_tests_${name}=${name}")
+  if(layers)
+    list(APPEND apes_test_targets apes_tests_${name})
+    set(apes_layers_apes_tests_${name} ${layers})
+    list(APPEND apes_grouped_layers ${layers})
   endif()
 endforeach()
 foreach(layer ${apes_test_layers})
   if(NOT layer IN_LIST apes_grouped_layers)
-    set(apes_group_${layer} ${layer})
-    list(APPEND apes_test_targets "apes_test_${layer}=${layer}")
+    list(APPEND apes_test_targets apes_test_${layer})
+    set(apes_layers_apes_test_${layer} ${layer})
   endif()
 endforeach()
 
-foreach(entry ${apes_test_targets})
-  string(REGEX REPLACE "=.*" "" apes_test_target "${entry}")
-  string(REGEX REPLACE ".*=" "" name "${entry}")
+foreach(apes_test_target ${apes_test_targets})
   set(sources)
-  foreach(layer ${apes_group_${name}})
-    file(GLOB layer_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${layer}/test_*.cpp)
-    list(APPEND sources ${layer_sources})
-  endforeach()
-  add_executable(${apes_test_target} ${sources})
-  target_link_libraries(${apes_test_target} PRIVATE apes_catch_main)
-  set_target_properties(${apes_test_target} PROPERTIES UNITY_BUILD ${APES_UNITY_TESTS}
-                        UNITY_BUILD_BATCH_SIZE 0)
   set(stems)
-  foreach(layer ${apes_group_${name}})
-    if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${layer}/extra.cmake)
-      include(${CMAKE_CURRENT_SOURCE_DIR}/${layer}/extra.cmake)  # a layer's own needs
-    endif()
+  foreach(layer ${apes_layers_${apes_test_target}})
+    list(APPEND sources ${apes_sources_${layer}})
     # The layer's test cases: Catch2 tags each with its file's name (-#, "[#test_rng]").
-    file(GLOB layer_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${layer}/test_*.cpp)
     set(tags)
-    foreach(src ${layer_sources})
+    foreach(src ${apes_sources_${layer}})
       get_filename_component(stem ${src} NAME_WE)
       if(stem IN_LIST stems)
         message(FATAL_ERROR "tests/${layer}/${stem}.cpp: another layer of ${apes_test_target} has "
@@ -102,8 +88,18 @@ foreach(entry ${apes_test_targets})
       list(APPEND stems ${stem})
       list(APPEND tags "[#${stem}]")
     endforeach()
-    list(JOIN tags "," spec)
-    catch_discover_tests(${apes_test_target} TEST_PREFIX "${layer}/" TEST_SPEC "-#" "${spec}")
+    list(JOIN tags "," apes_spec_${layer})
+  endforeach()
+  add_executable(${apes_test_target} ${sources})
+  target_link_libraries(${apes_test_target} PRIVATE apes_catch_main)
+  set_target_properties(${apes_test_target} PROPERTIES UNITY_BUILD ${APES_UNITY_TESTS}
+                        UNITY_BUILD_BATCH_SIZE 0)
+  foreach(layer ${apes_layers_${apes_test_target}})
+    if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${layer}/extra.cmake)
+      include(${CMAKE_CURRENT_SOURCE_DIR}/${layer}/extra.cmake)  # a layer's own needs
+    endif()
+    catch_discover_tests(${apes_test_target} TEST_PREFIX "${layer}/" TEST_SPEC "-#"
+                         "${apes_spec_${layer}}")
   endforeach()
 endforeach()
 
