@@ -13,6 +13,7 @@ option(APES_OPENMP "Let Eigen's gemm use both cores through OpenMP" ON)
 option(APES_SANITIZE "Build with -fsanitize=address,undefined (scripts/sanitize.sh)" OFF)
 option(APES_FUZZ "Build the libFuzzer targets of fuzz/ (needs clang; scripts/fuzz.sh)" OFF)
 option(APES_WITH_MPI "Let `apes sweep` spread runs over MPI ranks (needs libopenmpi-dev)" OFF)
+option(APES_NATIVE "Compile for this machine's CPU (-march=native): fastest, but its numbers are this CPU kind's only" OFF)
 
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -45,8 +46,19 @@ endif()
 
 # --- build settings shared by everything this project compiles itself -------------------------
 add_library(apes_build_flags INTERFACE)
+# The instruction set is part of the numerics: the default x86-64-v3 (AVX2, FMA, BMI2: every x86-64
+# CPU since 2013-2015) gives the same bits for the same seed on every such CPU, APES_NATIVE the
+# fastest code for this CPU only (docs/reproduce.md, "Same seed, another CPU"). Other
+# architectures get the compiler's default.
+if(APES_NATIVE)
+  set(apes_isa_flags -march=native)
+elseif(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
+  set(apes_isa_flags -march=x86-64-v3)
+else()
+  set(apes_isa_flags "")
+endif()
 target_compile_options(apes_build_flags INTERFACE -Wall -Wextra -Wpedantic
-  $<$<CONFIG:Release>:-march=native>
+  $<$<CONFIG:Release>:${apes_isa_flags}>
   # GCC 12 reports (maybe-)uninitialized variables inside its own AVX-512 intrinsics headers
   # (`__m512 __Y = __Y;` in avx512fintrin.h) whenever Eigen's kernels are inlined: GCC bug
   # 105593, fixed in GCC 13. It says nothing about our code, and it is off for GCC < 13 only.

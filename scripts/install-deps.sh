@@ -11,6 +11,8 @@ packages=(build-essential cmake g++ pkg-config libeigen3-dev libbullet-dev catch
 #               /usr/bin/python3, which is Debian's interpreter); tests/tools/ tests them
 #   --fuzz      what scripts/fuzz.sh needs: clang and its libFuzzer and sanitizer runtimes
 #   --libtorch  what benchmarks/libtorch/ needs (scripts/bench_vs_libtorch.sh)
+#   --qemu      Debian's qemu-user, whose emulated Haswell runs the fingerprint tests on another CPU
+#               (tests/CMakeLists.txt; scripts/test.sh installs it)
 #   --mpi       OpenMPI, for `mpirun -n K apes sweep` (-DAPES_WITH_MPI=ON; scripts/test.sh runs a
 #               sweep on two ranks)
 for flag in "$@"; do
@@ -19,7 +21,8 @@ for flag in "$@"; do
     --fuzz) packages+=(clang libclang-rt-14-dev) ;;
     --libtorch) packages+=(libtorch-dev) ;;
     --mpi) packages+=(openmpi-bin libopenmpi-dev) ;;
-    *) echo "install-deps: unknown option '$flag' (known: --plots --fuzz --libtorch --mpi)" >&2
+    --qemu) packages+=(qemu-user) ;;
+    *) echo "install-deps: unknown option '$flag' (known: --plots --fuzz --libtorch --mpi --qemu)" >&2
        exit 2 ;;
   esac
 done

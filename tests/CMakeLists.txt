@@ -117,3 +117,37 @@ if(EXISTS /usr/bin/python3)
   add_test(NAME "tools: report.py and collect.py on a synthetic sweep"
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/test_report.py)
 endif()
+
+# The numerical fingerprint (tools/fingerprint.py): short runs of both stages on CorridorMaze, stage 1
+# on Stack and SAC on Pendulum, whose files must hash to the committed tests/fingerprint.json, on
+# this CPU with one and two threads, with glibc told to hide AVX-512, AVX2 and FMA from its own
+# dispatch (libm then takes its SSE2 variants), and on QEMU's emulated Haswell (AVX2 and FMA only,
+# other cache sizes; Debian's qemu-user, which scripts/test.sh installs). The committed hashes hold
+# for the portable build (x86-64-v3) of one toolchain: another compiler, Eigen or Bullet skips the
+# tests (exit 77) rather than compare bits that were never meant to agree (docs/reproduce.md, "Same
+# seed, another CPU"). tools/fingerprint.py --write makes the file anew after a change that is meant
+# to change the numbers.
+if(TARGET apes_cli AND EXISTS /usr/bin/python3 AND CMAKE_BUILD_TYPE STREQUAL "Release"
+   AND NOT APES_SANITIZE AND NOT APES_NATIVE AND CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
+  set(apes_toolchain "${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION}, Eigen ${Eigen3_VERSION}")
+  if(APES_WITH_STACK)
+    string(APPEND apes_toolchain ", Bullet ${BULLET_VERSION}")
+  endif()
+  string(APPEND apes_toolchain ", ${apes_isa_flags}")
+  set(apes_fingerprint /usr/bin/python3 ${PROJECT_SOURCE_DIR}/tools/fingerprint.py
+      --apes $<TARGET_FILE:apes_cli> --toolchain "${apes_toolchain}"
+      --check ${CMAKE_CURRENT_SOURCE_DIR}/fingerprint.json)
+  add_test(NAME "fingerprint: the committed hashes, one thread" COMMAND ${apes_fingerprint})
+  add_test(NAME "fingerprint: the committed hashes, two threads"
+    COMMAND ${apes_fingerprint} --threads 2)
+  add_test(NAME "fingerprint: the committed hashes, glibc dispatch without AVX-512, AVX2 and FMA"
+    COMMAND ${apes_fingerprint}
+      --setenv GLIBC_TUNABLES=glibc.cpu.hwcaps=-AVX512F,-AVX512VL,-AVX512BW,-AVX512DQ,-AVX512CD,-AVX2,-FMA,-FMA4)
+  add_test(NAME "fingerprint: the committed hashes on QEMU's emulated Haswell (AVX2 only)"
+    COMMAND ${apes_fingerprint} --wrap "qemu-x86_64 -cpu Haswell")
+  set_tests_properties("fingerprint: the committed hashes, one thread"
+    "fingerprint: the committed hashes, two threads"
+    "fingerprint: the committed hashes, glibc dispatch without AVX-512, AVX2 and FMA"
+    "fingerprint: the committed hashes on QEMU's emulated Haswell (AVX2 only)"
+    PROPERTIES SKIP_RETURN_CODE 77)
+endif()

@@ -49,25 +49,51 @@ TEST_CASE("gemm in float agrees with Eigen on a layer-sized product") {
   CHECK((c - ref.transpose()).cwiseAbs().maxCoeff() < 1e-4f);
 }
 
-TEST_CASE("with one thread gemm is bit-identical to Eigen's own product") {
-  // Same kernels, same blocking sizes: only the workspace differs.
+TEST_CASE("gemm's bits depend on the shape alone: not on the threads, nor on the CPU's caches") {
+  // Eigen sizes its own product's blocks from the cache sizes it reads from the CPU, and splits
+  // it over as many threads as it has; gemm's blocks and panels are a function of the shape.
   const int threads = Eigen::nbThreads();
-  Eigen::setNbThreads(1);
+  const std::ptrdiff_t l1 = Eigen::l1CacheSize(), l2 = Eigen::l2CacheSize(),
+                       l3 = Eigen::l3CacheSize();
   apes::Rng rng(17);
-  GemmWorkspace<float> ws;
-  for (Index m : {30, 128, 257}) {
-    for (Index k : {40, 512}) {
+  struct Setting {
+    int threads;
+    std::ptrdiff_t l1, l2, l3;
+  };
+  const Setting settings[] = {{1, 16 << 10, 256 << 10, 4 << 20},
+                              {2, 64 << 10, 2 << 20, 64 << 20},
+                              {2, 32 << 10, 512 << 10, 8 << 20}};
+  bool eigen_changed = false;
+  for (Index m : {30, 128, 257, 3840}) {
+    for (Index k : {40, 200, 1000}) {
       const apes::MatrixR a = random(rng, m, k).cast<float>(), b = random(rng, k, 96).cast<float>();
       const apes::MatrixR at = a.transpose();
-      apes::MatrixR ref, c;
-      ref.noalias() = a * b;
-      gemm(c, a, Trans::No, b, Trans::No, 1.0f, false, ws);
-      CHECK(c == ref);
-      ref.noalias() = at.transpose() * b;
-      gemm(c, at, Trans::Yes, b, Trans::No, 1.0f, false, ws);
-      CHECK(c == ref);
+      apes::MatrixR ref, ref_t, c, eigen_ref, eigen_c;
+      {
+        GemmWorkspace<float> ws;
+        Eigen::setNbThreads(1);
+        Eigen::setCpuCacheSizes(l1, l2, l3);
+        gemm(ref, a, Trans::No, b, Trans::No, 1.0f, false, ws);
+        gemm(ref_t, at, Trans::Yes, b, Trans::No, 1.0f, false, ws);
+        eigen_ref.noalias() = a * b;
+      }
+      for (const Setting& st : settings) {
+        GemmWorkspace<float> ws;
+        Eigen::setNbThreads(st.threads);
+        Eigen::setCpuCacheSizes(st.l1, st.l2, st.l3);
+        INFO("m " << m << " k " << k << " threads " << st.threads << " L1 " << st.l1);
+        gemm(c, a, Trans::No, b, Trans::No, 1.0f, false, ws);
+        CHECK(c == ref);
+        gemm(c, at, Trans::Yes, b, Trans::No, 1.0f, false, ws);
+        CHECK(c == ref_t);
+        eigen_c.noalias() = a * b;
+        eigen_changed = eigen_changed || eigen_c != eigen_ref;
+      }
     }
   }
+  // The settings are ones that do change the bits of Eigen's own product.
+  CHECK(eigen_changed);
+  Eigen::setCpuCacheSizes(l1, l2, l3);
   Eigen::setNbThreads(threads);
 }
 

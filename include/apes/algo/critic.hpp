@@ -117,7 +117,12 @@ class DoubleCritic {
       const nn::Mlp<S>& net = target ? target_[i] : online_[i];
       const auto layers = net.layers();
       const Matrix<S>& w1 = layers[0].weight.value;
-      hx_.noalias() = x * w1.topRows(input_dim_);
+      // The rows of W_1 that multiply x, then those that multiply a (rows of a row-major matrix:
+      // views, no copy). Products go through ad::gemm, whose bits depend on the shape alone.
+      const Eigen::Map<const Matrix<S>> w1x(w1.data(), input_dim_, w1.cols());
+      const Eigen::Map<const Matrix<S>> w1a(w1.data() + input_dim_ * w1.cols(), action_dim_,
+                                            w1.cols());
+      ad::gemm(hx_, x, ad::Trans::No, w1x, ad::Trans::No, S(1), false, gemm_ws_);
       hx_.rowwise() += layers[0].bias.value.row(0);
       out[i].resize(n, Z);
       for (Index z = 0; z < Z; ++z) {
@@ -125,11 +130,12 @@ class DoubleCritic {
         check(a.rows() == n && a.cols() == action_dim_,
               "DoubleCritic::latent_q: an action matrix has the wrong shape");
         h_ = hx_;
-        h_.noalias() += a * w1.bottomRows(action_dim_);
+        ad::gemm(h_, a, ad::Trans::No, w1a, ad::Trans::No, S(1), true, gemm_ws_);
         nn::activate_inplace(layers.size() == 1 ? net.config().output : net.config().activation,
                              h_);
         for (std::size_t l = 1; l < layers.size(); ++l) {
-          h2_.noalias() = h_ * layers[l].weight.value;
+          ad::gemm(h2_, h_, ad::Trans::No, layers[l].weight.value, ad::Trans::No, S(1), false,
+                   gemm_ws_);
           h2_.rowwise() += layers[l].bias.value.row(0);
           nn::activate_inplace(
               l + 1 == layers.size() ? net.config().output : net.config().activation, h2_);
@@ -193,6 +199,7 @@ class DoubleCritic {
   nn::Adam<S> opt_;
   ad::Tape<S> tape_;
   std::array<nn::MlpWorkspace<S>, 2> ws_;
+  ad::GemmWorkspace<S> gemm_ws_;  // latent_q's products
   Matrix<S> y_, mask_, hx_, h_, h2_;
   double grad_norm_ = 0;
 };

@@ -25,6 +25,7 @@
 #include <string>
 
 #include "apes/core/error.hpp"
+#include "apes/core/math.hpp"
 #include "apes/core/types.hpp"
 
 namespace apes::algo {
@@ -58,7 +59,7 @@ void retrace_traces(const Matrix<S>& log_ratio, std::span<const Index> length, d
   c.setZero(log_ratio.rows(), log_ratio.cols());
   for (Index b = 0; b < log_ratio.rows(); ++b)
     for (Index t = 0; t < length[std::size_t(b)]; ++t)
-      c(b, t) = static_cast<S>(lambda * std::min(1.0, std::exp(double(log_ratio(b, t)))));
+      c(b, t) = static_cast<S>(lambda * std::min(1.0, math::exp(double(log_ratio(b, t)))));
 }
 
 /// Retrace(lambda) targets Y (B x T) of Q(x_t, a_t); padded entries are 0. `c` is scratch (the

@@ -27,6 +27,7 @@
 #include "apes/algo/critic.hpp"
 #include "apes/autodiff.hpp"
 #include "apes/core/error.hpp"
+#include "apes/core/math.hpp"
 #include "apes/core/rng.hpp"
 #include "apes/core/types.hpp"
 #include "apes/dist/tanh_gaussian.hpp"
@@ -143,7 +144,7 @@ class Sac {
                 rng),
         actor_opt_(nn::AdamConfig{.lr = config_.actor_lr}),
         alpha_opt_(nn::AdamConfig{.lr = config_.alpha_lr}),
-        log_alpha_("log_alpha", Matrix<S>::Constant(1, 1, S(std::log(config_.initial_alpha)))),
+        log_alpha_("log_alpha", Matrix<S>::Constant(1, 1, S(math::log(config_.initial_alpha)))),
         replay_(config_.replay_capacity, obs_dim, action_dim) {
     check(config_.batch > 0, "Sac: batch must be positive");
     check(config_.gamma >= 0 && config_.gamma <= 1, "Sac: gamma must lie in [0, 1]");
@@ -160,7 +161,7 @@ class Sac {
   Sac& operator=(const Sac&) = delete;
 
   const SacConfig& config() const { return config_; }
-  double alpha() const { return std::exp(double(log_alpha_.value(0, 0))); }
+  double alpha() const { return math::exp(double(log_alpha_.value(0, 0))); }
   double target_entropy() const { return target_entropy_; }
   nn::Mlp<S>& actor() { return actor_; }
   DoubleCritic<S>& critic() { return critic_; }
@@ -175,9 +176,9 @@ class Sac {
     std::array<S, E::action_dim> a{};
     for (Index j = 0; j < action_dim; ++j) {
       const S mean = out(0, j);
-      const S sigma = std::exp(dist_.clip_log_std(out(0, action_dim + j)));
+      const S sigma = math::exp(dist_.clip_log_std(out(0, action_dim + j)));
       const S u = deterministic ? mean : mean + sigma * S(rng.normal());
-      a[std::size_t(j)] = std::tanh(u);
+      a[std::size_t(j)] = math::tanh(u);
     }
     return a;
   }
@@ -212,8 +213,8 @@ class Sac {
         const S mean = next_out(i, j);
         const S ls = dist_.clip_log_std(next_out(i, action_dim + j));
         const S e = S(rng.normal());
-        const S u = mean + std::exp(ls) * e;
-        xa_(i, obs_dim + j) = std::tanh(u);
+        const S u = mean + math::exp(ls) * e;
+        xa_(i, obs_dim + j) = math::tanh(u);
         lp += S(-0.5) * e * e - ls - kHalfLog2Pi - dist::detail::log_dtanh(u);
       }
       logp_next_(i, 0) = lp;

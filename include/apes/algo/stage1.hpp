@@ -43,6 +43,7 @@
 #include "apes/algo/training_state.hpp"
 #include "apes/autodiff.hpp"
 #include "apes/core/error.hpp"
+#include "apes/core/math.hpp"
 #include "apes/core/rng.hpp"
 #include "apes/core/types.hpp"
 #include "apes/data.hpp"
@@ -709,12 +710,12 @@ void Stage1<E, PolicySpec, Methods...>::policy_pass(bool train, Rng& rng) {
   // KL(pi^H || uniform) = sum_z q log q + log K, exact.
   const auto logq = ad::log_softmax_rows(logits);
   const auto q = ad::exp(logq);
-  const auto kl_z = ad::masked_mean(ad::row_sum(q * logq), valid) + std::log(Real(K));
+  const auto kl_z = ad::masked_mean(ad::row_sum(q * logq), valid) + math::log(Real(K));
   // KL(pi^L(.|z) || uniform on [-1, 1]^d) = E[log pi^L(a|z)] + d log 2, one reparameterised
   // draw per latent, weighted by pi^H(z|x).
   fill_normal(eps_, n, K * d, rng);
   eps_const_ =
-      (eps_.array().square() * Real(-0.5) - Real(0.5 * std::log(2 * std::numbers::pi))).matrix();
+      (eps_.array().square() * Real(-0.5) - Real(0.5 * math::log(2 * std::numbers::pi))).matrix();
   const auto ls = dist.clip_log_std(heads.log_std);
   const auto uz = heads.mean + ad::exp(ls) * policy_detail::view(t, eps_);
   const auto log_dtanh =
@@ -763,7 +764,7 @@ void Stage1<E, PolicySpec, Methods...>::sample_policy_actions(Rng& rng) {
     for (Index i = 0; i < n; ++i)
       for (Index j = 0; j < d; ++j)
         u(i, j) = pi_mean_(i, z * d + j) +
-                  std::exp(dist.clip_log_std(pi_log_std_(i, z * d + j))) * u(i, j);
+                  math::exp(dist.clip_log_std(pi_log_std_(i, z * d + j))) * u(i, j);
     const MatrixR logp = mixture_log_prob<Real>(dist, pi_logits_, pi_mean_, pi_log_std_, u);
     pi_logp_weighted_.array() += pi_weights_.col(z).array() * logp.array();
   }

@@ -56,6 +56,7 @@
 #include "apes/algo/training_state.hpp"
 #include "apes/autodiff.hpp"
 #include "apes/core/error.hpp"
+#include "apes/core/math.hpp"
 #include "apes/core/rng.hpp"
 #include "apes/core/types.hpp"
 #include "apes/data.hpp"
@@ -177,7 +178,7 @@ class Stage2 {
   std::int64_t episodes() const { return episodes_; }
   const data::EpisodeReplay<E>& replay() const { return replay_; }
   algo::DoubleCritic<Real>& critic() { return *critic_; }
-  double alpha() const { return std::exp(double(log_alpha_.value(0, 0))); }
+  double alpha() const { return math::exp(double(log_alpha_.value(0, 0))); }
   /// The trainable policy parameters (pi^H, plus pi^L or the flat pi when they are new).
   const nn::ParameterList<Real>& trainable() const { return trainable_; }
   Hier& policy() requires(!flat) { return pi_; }
@@ -652,7 +653,7 @@ Stage2<E, PolicySpec, FlatSpec, M>::Stage2(const Stage2Config& config, const typ
     trainable_ = pi_.all_parameters();
   }
   log_alpha_ = nn::Parameter<Real>("log_alpha",
-                                   MatrixR::Constant(1, 1, Real(std::log(config.initial_alpha))));
+                                   MatrixR::Constant(1, 1, Real(math::log(config.initial_alpha))));
   alpha_params_ = {&log_alpha_};
   target_entropy_ = config.target_entropy_per_dim * double(d);
   batch_.template add_input<HighIgf>();
@@ -679,7 +680,7 @@ const Stage2Losses& Stage2<E, PolicySpec, FlatSpec, M>::update() {
   sample_latent_actions(f);
 
   // --- critic ---------------------------------------------------------------------------
-  exec_a_ = batch_.targets().array().tanh().matrix();
+  exec_a_ = math::tanh(batch_.targets().array()).matrix();
   concat_into(xa_, x, exec_a_);
   auto tq = critic_->target_q(xa_);
   q1_ = *tq[0];
@@ -851,10 +852,10 @@ auto Stage2<E, PolicySpec, FlatSpec, M>::act(const data::Episode<E>& ep, bool de
     ActionMap<E>::target(a, config_.action_clip, std::span<Real>(uc));
     if constexpr (flat) {
       Real lp = 0;
-      const Real half_log_2pi = static_cast<Real>(0.5 * std::log(2 * std::numbers::pi));
+      const Real half_log_2pi = static_cast<Real>(0.5 * math::log(2 * std::numbers::pi));
       for (Index j = 0; j < d; ++j) {
         const Real lsd = dist.clip_log_std((*heads)(0, d + j));
-        const Real e = (uc[std::size_t(j)] - (*heads)(0, j)) * std::exp(-lsd);
+        const Real e = (uc[std::size_t(j)] - (*heads)(0, j)) * math::exp(-lsd);
         lp += Real(-0.5) * e * e - lsd - half_log_2pi - dist::detail::log_dtanh(uc[std::size_t(j)]);
       }
       *log_mu = lp;
@@ -922,10 +923,10 @@ void Stage2<E, PolicySpec, FlatSpec, M>::sample_latent_actions(const Forward& f)
         const Real e = static_cast<Real>(rng_.normal());
         const auto [mu, ls] = head(f, i, z, j);
         eps_[zi](i, j) = e;
-        uz_[zi](i, j) = mu + std::exp(dist.clip_log_std(ls)) * e;
+        uz_[zi](i, j) = mu + math::exp(dist.clip_log_std(ls)) * e;
       }
     // Eigen's vectorised tanh, as the committed results were computed with.
-    az_[zi] = uz_[zi].array().tanh().matrix();
+    az_[zi] = math::tanh(uz_[zi].array()).matrix();
   }
 }
 
@@ -1003,7 +1004,7 @@ void Stage2<E, PolicySpec, FlatSpec, M>::policy_step(const Forward& f, const Mat
     const auto q = ad::softmax_rows(f.logits);
     const auto logq = ad::log_softmax_rows(f.logits);
     const auto expected_q = ad::masked_mean(ad::row_sum(q * policy_detail::view(t, qz_)), valid);
-    const auto kl_u = ad::masked_mean(ad::row_sum(q * logq), valid) + std::log(Real(K));
+    const auto kl_u = ad::masked_mean(ad::row_sum(q * logq), valid) + math::log(Real(K));
     double w_u = config_.beta_u;
     loss = -expected_q;
     if constexpr (has_prior) {

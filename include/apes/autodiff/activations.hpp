@@ -6,6 +6,7 @@
 
 #include "apes/autodiff/elementwise.hpp"
 #include "apes/autodiff/tape.hpp"
+#include "apes/core/math.hpp"
 
 namespace apes::ad {
 
@@ -55,7 +56,7 @@ namespace detail {
 template <class A>
 auto softplus_array(const A& x) {
   using S = typename A::Scalar;
-  return x.max(S(0)) + (-x.abs()).exp().log1p();
+  return x.max(S(0)) + math::log1p(math::exp(-x.abs()));
 }
 }  // namespace detail
 
@@ -69,7 +70,7 @@ Matrix<typename Derived::Scalar> softplus(const Eigen::MatrixBase<Derived>& x) {
 /// 1 / (1 + e^-x).
 template <class Derived>
 Matrix<typename Derived::Scalar> sigmoid(const Eigen::MatrixBase<Derived>& x) {
-  return x.array().logistic().matrix();
+  return math::sigmoid(x.array()).matrix();
 }
 
 }  // namespace eval
@@ -86,7 +87,7 @@ struct ReluOp {
 };
 struct TanhOp {
   static constexpr const char* name = "tanh";
-  static auto f(auto x, auto) { return x.tanh(); }
+  static auto f(auto x, auto) { return math::tanh(x); }
   static auto d(auto g, auto, auto y, auto) {
     using S = typename decltype(g)::Scalar;
     return g * (S(1) - y.square());
@@ -94,7 +95,7 @@ struct TanhOp {
 };
 struct SigmoidOp {
   static constexpr const char* name = "sigmoid";
-  static auto f(auto x, auto) { return x.logistic(); }
+  static auto f(auto x, auto) { return math::sigmoid(x); }
   static auto d(auto g, auto, auto y, auto) {
     using S = typename decltype(g)::Scalar;
     return g * y * (S(1) - y);
@@ -104,7 +105,7 @@ struct SoftplusOp {
   static constexpr const char* name = "softplus";
   static auto f(auto x, auto) { return softplus_array(x); }
   // d/dx softplus(x) = sigmoid(x) = 1 - e^{-softplus(x)} = -expm1(-y), accurate for all x.
-  static auto d(auto g, auto, auto y, auto) { return g * -((-y).expm1()); }
+  static auto d(auto g, auto, auto y, auto) { return g * -math::expm1(-y); }
 };
 struct ClampOp {
   static constexpr const char* name = "clamp";

@@ -13,6 +13,7 @@
 #include <type_traits>
 
 #include "apes/autodiff/tape.hpp"
+#include "apes/core/math.hpp"
 
 namespace apes::ad {
 
@@ -261,12 +262,12 @@ struct NegOp {
 };
 struct ExpOp {
   static constexpr const char* name = "exp";
-  static auto f(auto x, auto) { return x.exp(); }
+  static auto f(auto x, auto) { return math::exp(x); }
   static auto d(auto g, auto, auto y, auto) { return g * y; }
 };
 struct LogOp {
   static constexpr const char* name = "log";
-  static auto f(auto x, auto) { return x.log(); }
+  static auto f(auto x, auto) { return math::log(x); }
   static auto d(auto g, auto x, auto, auto) { return g / x; }
 };
 struct SquareOp {
@@ -276,7 +277,7 @@ struct SquareOp {
 };
 struct SqrtOp {
   static constexpr const char* name = "sqrt";
-  static auto f(auto x, auto) { return x.sqrt(); }
+  static auto f(auto x, auto) { return math::sqrt(x); }
   static auto d(auto g, auto, auto y, auto) { return g / (2 * y); }
 };
 

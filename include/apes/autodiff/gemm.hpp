@@ -7,10 +7,14 @@
 // step would then allocate several times per layer. Here each thread owns a
 // `level3_blocking` whose buffers only grow, so after the first call of a given shape no
 // product allocates. The arithmetic is Eigen's sequential Goto algorithm
-// (`general_matrix_matrix_product::run`), so results match Eigen's product bit for bit when one
-// thread is used. With OpenMP builds the output of a large product is split into independent row
-// or column panels, one per thread (the operand packed twice is the smaller one), as many as
-// Eigen::nbThreads() (OMP_NUM_THREADS, omp_set_num_threads, Eigen::setNbThreads).
+// (`general_matrix_matrix_product::run`) with block sizes that depend on the shape alone (not on
+// the CPU's caches, as Eigen's own do), and a large product is split into at most kMaxPanels
+// independent row or column panels of C (the operand packed twice is the smaller one), a number
+// that depends on the shape alone too. With OpenMP builds the panels are computed at once by as
+// many threads as Eigen::nbThreads() (OMP_NUM_THREADS, omp_set_num_threads, Eigen::setNbThreads)
+// allows; one thread computes them one after the other. Either way each output element is the
+// same sum in the same order: the product's bits depend neither on the thread count nor on the
+// CPU (docs/reproduce.md, "Same seed, another CPU").
 //
 // The panels run on the workspace's own helper threads (GemmPool below), not in an OpenMP
 // parallel region. libgomp's threads spin for about 300,000 pause instructions (milliseconds on
@@ -22,7 +26,7 @@
 // panels too, so a helper that the scheduler has not run yet is never waited for: the caller
 // computes its panel itself. Each panel is always computed the same way (same bounds, same
 // kernel, same packing buffers: panel t's), whichever thread takes it, so results do not
-// depend on scheduling and are those of the OpenMP version this replaced, and a later call
+// depend on scheduling, and a later call
 // never finds a thread whose buffers have not grown yet (a helper that sat out the first call
 // would otherwise allocate in a later one).
 #pragma once
@@ -30,11 +34,13 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <atomic>
+#include <concepts>
 #include <chrono>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <thread>
+#include <type_traits>
 #include <vector>
 
 #include "apes/core/types.hpp"
@@ -74,18 +80,48 @@ class GrowBuffer {
   std::size_t size_ = 0;
 };
 
-/// Eigen's blocking interface over persistent buffers: set up for one product shape of a
-/// row-major destination, exactly as Eigen's dynamic gemm_blocking_space<RowMajor> would be.
+/// Splits `extent` into the fewest equal blocks of at most `max_block`, each a multiple of
+/// `multiple` (the last one may be shorter).
+inline Index even_block(Index extent, Index max_block, Index multiple) {
+  max_block = std::max(multiple, max_block / multiple * multiple);
+  if (extent <= max_block) return extent;
+  const Index blocks = (extent + max_block - 1) / max_block;
+  const Index per = (extent + blocks - 1) / blocks;
+  return std::min(max_block, (per + multiple - 1) / multiple * multiple);
+}
+
+/// The blocking of Eigen's Goto algorithm over persistent buffers, for one product shape of a
+/// row-major destination. The block sizes are a function of the shape alone, from a fixed cache
+/// budget (kL1Bytes, kL2Bytes), never from the cache sizes that Eigen reads from the CPU at run
+/// time: the depth block kc decides how each output's sum is split into partial sums, so a
+/// blocking read from the CPU would give other bits on a CPU with another L1 (docs/reproduce.md,
+/// "Same seed, another CPU").
 template <class S>
 class PersistentBlocking : public Eigen::internal::level3_blocking<S, S> {
  public:
+  /// A 32 KiB L1 data cache (the smallest among x86-64-v3 CPUs) and half of a 1.5 MiB L2 (Eigen's
+  /// own conservative figure per core) for the packed operands.
+  static constexpr Index kL1Bytes = 32 * 1024;
+  static constexpr Index kL2Bytes = 768 * 1024;
+
   void setup(Index rows, Index cols, Index depth) {
-    // A row-major product is run as its transpose: the kernel's "m" is our cols.
-    this->m_mc = cols;
-    this->m_nc = rows;
-    this->m_kc = depth;
-    Eigen::internal::computeProductBlockingSizes<S, S, 1>(this->m_kc, this->m_mc, this->m_nc,
-                                                          Index(1));
+    using Traits = Eigen::internal::gebp_traits<S, S>;
+    constexpr Index mr = Traits::mr, nr = Traits::nr, sz = Index(sizeof(S));
+    // A row-major product is run as its transpose: the kernel's "m" is our cols, its "n" our rows.
+    const Index m = cols, n = rows, k = depth;
+    // kc: an mr x kc panel of the lhs, a kc x nr panel of the rhs and the mr x nr accumulators in
+    // L1; a multiple of 8, the kernel's peeling of k.
+    const Index max_kc = (kL1Bytes - mr * nr * sz) / ((mr + nr) * sz);
+    this->m_kc = even_block(k, max_kc, 8);
+    const Index kc = this->m_kc;
+    // mc: the packed lhs block (mc x kc) in the L2 budget.
+    this->m_mc = even_block(m, kL2Bytes / (kc * sz), mr);
+    // nc: the packed rhs block (kc x nc) beside the lhs block in L1 when the whole lhs block fits
+    // there, else in the L2 budget.
+    const Index lhs_bytes = this->m_mc * kc * sz;
+    const Index l1_left = kL1Bytes - mr * nr * sz - lhs_bytes;
+    const Index max_nc = l1_left >= nr * kc * sz ? l1_left / (kc * sz) : kL2Bytes / (kc * sz);
+    this->m_nc = even_block(n, max_nc, nr);
     this->m_blockA = a_.reserve(std::size_t(this->m_mc * this->m_kc));
     this->m_blockB = b_.reserve(std::size_t(this->m_kc * this->m_nc));
   }
@@ -260,30 +296,44 @@ void gemm_panel(Index m, Index n, Index k, const S* a, Index lda, const S* b, In
                                                                           blocking, nullptr);
 }
 
+/// Multiply-adds per panel below which a product is not split (Eigen's own threshold for a
+/// thread's share, Parallelizer.h).
+inline constexpr double kPanelWork = 50000.0;
+/// The most panels a product is split into (APES_GEMM_PANELS to change it: it is part of the
+/// numerics, so another value gives other bits).
+#ifdef APES_GEMM_PANELS
+inline constexpr int kMaxPanels = APES_GEMM_PANELS;
+#else
+inline constexpr int kMaxPanels = 2;
+#endif
+static_assert(kMaxPanels >= 1, "APES_GEMM_PANELS must be at least 1");
+
 template <class S, Trans TA, Trans TB>
 void gemm_dispatch(Index m, Index n, Index k, const S* a, Index lda, const S* b, Index ldb, S* c,
                    Index ldc, S alpha, GemmWorkspace<S>& ws) {
   using Traits = Eigen::internal::gebp_traits<S, S>;
-  int threads = 1;
-#ifdef APES_AD_GEMM_OPENMP
-  // Eigen's own rule (Parallelizer.h): at least 50,000 multiply-adds per thread.
-  const int max_threads = Eigen::nbThreads();
+  // The split into panels is a function of the shape alone, never of the thread count: a product
+  // is the same sum of the same partial products whether one thread computes its panels one
+  // after the other or several compute them at once (docs/reproduce.md, "Same seed, another
+  // CPU"). Split the rows of C (each panel packs all of op(B), k*n) or its columns (each packs all
+  // of op(A), m*k): duplicate the smaller operand. Panel sizes follow the kernel's register blocks.
   const double work = double(m) * double(n) * double(k);
-  if (max_threads > 1 && !omp_in_parallel() && work >= 50000.0 * max_threads) threads = max_threads;
-#endif
-  // Split the rows of C (each thread packs all of op(B), k*n) or its columns (each packs all of
-  // op(A), m*k): duplicate the smaller operand. Panel sizes follow the kernel's register blocks.
+  int panels = int(std::min<double>(kMaxPanels, std::max(1.0, work / kPanelWork)));
   const bool split_rows = n <= m;
   const Index extent = split_rows ? m : n;
   const Index grain = split_rows ? Index(Traits::nr) : Index(Traits::mr);
-  Index chunk = (extent / std::max(threads, 1)) / grain * grain;
-  if (chunk == 0) threads = 1;
-  ws.reserve_threads(threads);
-  if (threads == 1) {
+  Index chunk = (extent / std::max(panels, 1)) / grain * grain;
+  if (chunk == 0) panels = 1;
+  ws.reserve_threads(panels);
+  int threads = 1;
+#ifdef APES_AD_GEMM_OPENMP
+  if (!omp_in_parallel()) threads = std::min(panels, Eigen::nbThreads());
+#endif
+  if (panels == 1) {
     gemm_panel<S, TA, TB>(m, n, k, a, lda, b, ldb, c, ldc, alpha, ws.thread(0));
     return;
   }
-  // Panel t of `threads`: the same bounds the OpenMP version gave thread t.
+  // Panel t of `panels`: rows (or columns) [chunk * t, chunk * (t + 1)), the last one to the end.
   struct Job {
     Index m, n, k, lda, ldb, ldc, extent, base;
     const S *a, *b;
@@ -293,7 +343,7 @@ void gemm_dispatch(Index m, Index n, Index k, const S* a, Index lda, const S* b,
     int panels;
     GemmWorkspace<S>* ws;
   };
-  Job job{m, n, k, lda, ldb, ldc, extent, chunk, a, b, c, alpha, split_rows, threads, &ws};
+  Job job{m, n, k, lda, ldb, ldc, extent, chunk, a, b, c, alpha, split_rows, panels, &ws};
   auto panel = [](void* ctx, int t) {
     const Job& j = *static_cast<const Job*>(ctx);
     const Index start = j.base * t;
@@ -310,11 +360,15 @@ void gemm_dispatch(Index m, Index n, Index k, const S* a, Index lda, const S* b,
                             blocking);
     }
   };
-  ws.pool(threads - 1).run(panel, &job, threads);
+  if (threads <= 1) {
+    for (int t = 0; t < panels; ++t) panel(&job, t);
+    return;
+  }
+  ws.pool(threads - 1).run(panel, &job, panels);
 }
 
-template <class S, Trans TA, Trans TB>
-void small_product(Matrix<S>& c, const Matrix<S>& a, const Matrix<S>& b, S alpha) {
+template <class S, Trans TA, Trans TB, class MA, class MB>
+void small_product(Matrix<S>& c, const MA& a, const MB& b, S alpha) {
   // Tiny products (Eigen's coefficient-based rule): c += alpha op(a) op(b), no packing.
   if constexpr (TA == Trans::No && TB == Trans::No) c.noalias() += alpha * a.lazyProduct(b);
   if constexpr (TA == Trans::No && TB == Trans::Yes)
@@ -325,8 +379,8 @@ void small_product(Matrix<S>& c, const Matrix<S>& a, const Matrix<S>& b, S alpha
     c.noalias() += alpha * a.transpose().lazyProduct(b.transpose());
 }
 
-template <class S, Trans TA, Trans TB>
-void vector_product(Matrix<S>& c, const Matrix<S>& a, const Matrix<S>& b, Index m, Index n, Index k,
+template <class S, Trans TA, Trans TB, class MA, class MB>
+void vector_product(Matrix<S>& c, const MA& a, const MB& b, Index m, Index n, Index k,
                     S alpha) {
   // Matrix-vector shapes go to Eigen's gemv (no packing workspace). The vector operand and the
   // result are contiguous whatever the transposes, so they are mapped as compile-time vectors:
@@ -348,8 +402,8 @@ void vector_product(Matrix<S>& c, const Matrix<S>& a, const Matrix<S>& b, Index 
   }
 }
 
-template <class S, Trans TA, Trans TB>
-void gemm_typed(Matrix<S>& c, const Matrix<S>& a, const Matrix<S>& b, S alpha, bool accumulate,
+template <class S, Trans TA, Trans TB, class MA, class MB>
+void gemm_typed(Matrix<S>& c, const MA& a, const MB& b, S alpha, bool accumulate,
                 GemmWorkspace<S>& ws) {
   const Index m = TA == Trans::No ? a.rows() : a.cols();
   const Index k = TA == Trans::No ? a.cols() : a.rows();
@@ -363,19 +417,29 @@ void gemm_typed(Matrix<S>& c, const Matrix<S>& a, const Matrix<S>& b, S alpha, b
   } else if (m == 1 || n == 1) {
     vector_product<S, TA, TB>(c, a, b, m, n, k, alpha);
   } else {
-    gemm_dispatch<S, TA, TB>(m, n, k, a.data(), a.cols(), b.data(), b.cols(), c.data(), c.cols(),
+    gemm_dispatch<S, TA, TB>(m, n, k, a.data(), a.outerStride(), b.data(), b.outerStride(), c.data(), c.cols(),
                              alpha, ws);
   }
 }
 
 }  // namespace detail
 
+/// A row-major operand of `gemm`: a Matrix<S>, or a Map of one or of consecutive rows of one
+/// (rows of a row-major matrix are contiguous, with the matrix's width as their stride).
+template <class M, class S>
+concept GemmOperand = std::is_same_v<typename M::Scalar, S> && bool(M::IsRowMajor) &&
+                      M::InnerStrideAtCompileTime == 1 && requires(const M& m) {
+                        { m.data() } -> std::convertible_to<const S*>;
+                        m.outerStride();
+                      };
+
 /// C = alpha op(A) op(B) (accumulate = false; C is resized) or C += alpha op(A) op(B)
 /// (accumulate = true; C must already have the product's shape). Shapes are not checked here:
 /// `matmul` checks them. No heap allocation once `ws` has seen the shape.
-template <class S>
-void gemm(Matrix<S>& c, const Matrix<S>& a, Trans ta, const Matrix<S>& b, Trans tb, S alpha,
-          bool accumulate, GemmWorkspace<S>& ws) {
+template <class S, class MA, class MB>
+  requires GemmOperand<MA, S> && GemmOperand<MB, S>
+void gemm(Matrix<S>& c, const MA& a, Trans ta, const MB& b, Trans tb, S alpha, bool accumulate,
+          GemmWorkspace<S>& ws) {
   if (ta == Trans::No) {
     if (tb == Trans::No)
       detail::gemm_typed<S, Trans::No, Trans::No>(c, a, b, alpha, accumulate, ws);

@@ -19,8 +19,9 @@
 #include "apes/autodiff/softmax.hpp"
 
 #define APES_AD_FUNCTIONS(KEYWORD, S)                                                         \
-  KEYWORD void gemm<S>(Matrix<S>&, const Matrix<S>&, Trans, const Matrix<S>&, Trans, S, bool, \
-                       GemmWorkspace<S>&);                                                    \
+  KEYWORD void gemm<S, Matrix<S>, Matrix<S>>(Matrix<S>&, const Matrix<S>&, Trans,            \
+                                             const Matrix<S>&, Trans, S, bool,                \
+                                             GemmWorkspace<S>&);                              \
   KEYWORD Var<S> matmul<S>(Var<S>, Var<S>, Trans, Trans);                                     \
   KEYWORD Var<S> matmul<S>(Var<S>, Var<S>);                                                   \
   KEYWORD Var<S> operator+<S>(Var<S>, Var<S>);                                                \

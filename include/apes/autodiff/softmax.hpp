@@ -7,6 +7,7 @@
 #include <cmath>
 
 #include "apes/autodiff/tape.hpp"
+#include "apes/core/math.hpp"
 
 namespace apes::ad {
 
@@ -18,7 +19,7 @@ void softmax_rows(const Eigen::MatrixBase<Derived>& x, Matrix<S>& out) {
   out.resize(x.rows(), x.cols());
   for (Index i = 0; i < x.rows(); ++i) {
     const S m = x.row(i).maxCoeff();
-    out.row(i).array() = (x.row(i).array() - m).exp();
+    out.row(i).array() = math::exp(x.row(i).array() - m);
     out.row(i) /= out.row(i).sum();
   }
 }
@@ -35,7 +36,7 @@ void logsumexp_rows(const Eigen::MatrixBase<Derived>& x, Matrix<S>& out) {
   out.resize(x.rows(), 1);
   for (Index i = 0; i < x.rows(); ++i) {
     const S m = x.row(i).maxCoeff();
-    out(i, 0) = m + std::log((x.row(i).array() - m).exp().sum());
+    out(i, 0) = m + math::log(math::exp(x.row(i).array() - m).sum());
   }
 }
 template <class Derived>
@@ -51,7 +52,7 @@ void log_softmax_rows(const Eigen::MatrixBase<Derived>& x, Matrix<S>& out) {
   out.resize(x.rows(), x.cols());
   for (Index i = 0; i < x.rows(); ++i) {
     const S m = x.row(i).maxCoeff();
-    const S lse = m + std::log((x.row(i).array() - m).exp().sum());
+    const S lse = m + math::log(math::exp(x.row(i).array() - m).sum());
     out.row(i).array() = x.row(i).array() - lse;
   }
 }
@@ -99,9 +100,9 @@ void log_softmax_backward(Tape<S>& t, Node<S>& n) {
   for (Index i = 0; i < y.rows(); ++i) {
     const S total = g.row(i).sum();
     if (acc)
-      ga.row(i).array() += g.row(i).array() - y.row(i).array().exp() * total;
+      ga.row(i).array() += g.row(i).array() - math::exp(y.row(i).array()) * total;
     else
-      ga.row(i).array() = g.row(i).array() - y.row(i).array().exp() * total;
+      ga.row(i).array() = g.row(i).array() - math::exp(y.row(i).array()) * total;
   }
   a.live = true;
 }
@@ -119,9 +120,9 @@ void logsumexp_backward(Tape<S>& t, Node<S>& n) {
   if (!acc) ga.resize(x.rows(), x.cols());
   for (Index i = 0; i < x.rows(); ++i) {
     if (acc)
-      ga.row(i).array() += g(i, 0) * (x.row(i).array() - y(i, 0)).exp();
+      ga.row(i).array() += g(i, 0) * math::exp(x.row(i).array() - y(i, 0));
     else
-      ga.row(i).array() = g(i, 0) * (x.row(i).array() - y(i, 0)).exp();
+      ga.row(i).array() = g(i, 0) * math::exp(x.row(i).array() - y(i, 0));
   }
   a.live = true;
 }

@@ -14,6 +14,7 @@
 #include <span>
 
 #include "apes/core/error.hpp"
+#include "apes/core/math.hpp"
 
 namespace apes {
 
@@ -75,20 +76,25 @@ class Rng {
     return weights.size() - 1;
   }
 
-  /// Standard normal (Box-Muller; the second value of each pair is kept for the next call).
+  /// Standard normal (Marsaglia's polar method; the second value of each pair is kept for the
+  /// next call). It needs only a logarithm and a square root, and the logarithm is apes's own
+  /// (apes/core/math.hpp), so a seed gives the same normals on every CPU and C library; the
+  /// sine and cosine of Box-Muller would come from libm.
   double normal() {
     if (has_spare_) {
       has_spare_ = false;
       return spare_;
     }
-    double u1 = 0;
-    while (u1 <= 0) u1 = uniform();
-    const double u2 = uniform();
-    const double r = std::sqrt(-2.0 * std::log(u1));
-    constexpr double two_pi = 6.283185307179586476925286766559;
-    spare_ = r * std::sin(two_pi * u2);
+    double u = 0, v = 0, s = 0;
+    do {
+      u = 2.0 * uniform() - 1.0;
+      v = 2.0 * uniform() - 1.0;
+      s = u * u + v * v;
+    } while (s >= 1.0 || s == 0.0);
+    const double f = std::sqrt(-2.0 * math::log(s) / s);
+    spare_ = v * f;
     has_spare_ = true;
-    return r * std::cos(two_pi * u2);
+    return u * f;
   }
   double normal(double mean, double stddev) { return mean + stddev * normal(); }
 
@@ -102,7 +108,7 @@ class Rng {
   constexpr bool operator==(const Rng&) const = default;
 
   /// The whole state, for checkpoints: from_state(state()) continues exactly where this
-  /// generator is (including the spare normal of Box-Muller).
+  /// generator is (including the spare normal of the polar method).
   struct State {
     std::array<std::uint64_t, 4> words{};
     double spare = 0;

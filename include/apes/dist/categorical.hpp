@@ -18,6 +18,7 @@
 
 #include "apes/autodiff.hpp"
 #include "apes/core/error.hpp"
+#include "apes/core/math.hpp"
 #include "apes/core/rng.hpp"
 #include "apes/core/types.hpp"
 
@@ -86,7 +87,7 @@ struct Categorical {
     Matrix<S> out(logits.rows(), 1);
     for (Index i = 0; i < logits.rows(); ++i) {
       const S m = logits.row(i).maxCoeff();
-      const S lse = m + std::log((logits.row(i).array() - m).exp().sum());
+      const S lse = m + math::log(math::exp(logits.row(i).array() - m).sum());
       out(i, 0) = logits(i, z[static_cast<std::size_t>(i)]) - lse;
     }
     return out;
@@ -94,14 +95,14 @@ struct Categorical {
   template <class S>
   static Matrix<S> entropy(const Matrix<S>& logits) {
     const Matrix<S> logp = log_probs(logits);
-    return -(logp.array().exp() * logp.array()).rowwise().sum().matrix();
+    return -(math::exp(logp.array()) * logp.array()).rowwise().sum().matrix();
   }
   template <class S>
   static Matrix<S> kl(const Matrix<S>& logits_p, const Matrix<S>& logits_q) {
     check(logits_p.rows() == logits_q.rows(), "Categorical::kl: p and q differ in batch size");
     const Matrix<S> logp = log_probs(logits_p);
     const Matrix<S> logq = log_probs(logits_q);
-    return (logp.array().exp() * (logp - logq).array()).rowwise().sum().matrix();
+    return (math::exp(logp.array()) * (logp - logq).array()).rowwise().sum().matrix();
   }
 
   /// Draws z ~ p for one row of logits (no allocation).
@@ -111,7 +112,7 @@ struct Categorical {
     check(row >= 0 && row < logits.rows(), "Categorical::sample: row out of range");
     std::array<double, K> w{};
     const double m = static_cast<double>(logits.row(row).maxCoeff());
-    for (int k = 0; k < K; ++k) w[k] = std::exp(static_cast<double>(logits(row, k)) - m);
+    for (int k = 0; k < K; ++k) w[k] = math::exp(static_cast<double>(logits(row, k)) - m);
     return static_cast<Index>(rng.categorical(std::span<const double>(w)));
   }
   /// Draws one z per row.

@@ -22,6 +22,7 @@
 
 #include "apes/autodiff.hpp"
 #include "apes/core/error.hpp"
+#include "apes/core/math.hpp"
 #include "apes/core/types.hpp"
 #include "apes/dist/tanh_gaussian.hpp"
 
@@ -83,7 +84,7 @@ S mixture_log_prob_row(const Tanh& dist, const Matrix<S>& logits,
   const Index k = logits.cols();
   // log-softmax of the logits and logsumexp over components, both with a running maximum.
   const S lmax = logits.row(row).maxCoeff();
-  const S log_norm = lmax + std::log((logits.row(row).array() - lmax).exp().sum());
+  const S log_norm = lmax + math::log(math::exp(logits.row(row).array() - lmax).sum());
   S best = -std::numeric_limits<S>::infinity();
   S acc = 0;  // sum of exp(term - best)
   for (Index z = 0; z < k; ++z) {
@@ -91,13 +92,13 @@ S mixture_log_prob_row(const Tanh& dist, const Matrix<S>& logits,
     const S term =
         logits(row, z) - log_norm + dist.gaussian_log_density_row(means[zi], log_stds[zi], u, row);
     if (term > best) {
-      acc = acc * std::exp(best - term) + S(1);
+      acc = acc * math::exp(best - term) + S(1);
       best = term;
     } else {
-      acc += std::exp(term - best);
+      acc += math::exp(term - best);
     }
   }
-  return best + std::log(acc) - Tanh::correction_row(u, row);
+  return best + math::log(acc) - Tanh::correction_row(u, row);
 }
 
 template <class S>

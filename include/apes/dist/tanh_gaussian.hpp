@@ -21,6 +21,7 @@
 
 #include "apes/autodiff.hpp"
 #include "apes/core/error.hpp"
+#include "apes/core/math.hpp"
 #include "apes/core/rng.hpp"
 #include "apes/core/types.hpp"
 
@@ -35,7 +36,7 @@ struct TanhSample {
 namespace dist::detail {
 template <class S>
 S softplus(S x) {
-  return std::max(x, S(0)) + std::log1p(std::exp(-std::abs(x)));
+  return math::softplus(x);
 }
 template <class S>
 S log_dtanh(S u) {  // log(1 - tanh(u)^2), stable
@@ -92,7 +93,7 @@ struct Tanh {
     check_same(mean.rows(), mean.cols(), u.rows(), u.cols(), "u");
     const auto ls = clip_log_std(log_std);
     const auto z = (u - mean) * ad::exp(-ls);
-    const S half_log_2pi = static_cast<S>(0.5 * std::log(2 * std::numbers::pi));
+    const S half_log_2pi = static_cast<S>(0.5 * math::log(2 * std::numbers::pi));
     return ad::row_sum(ad::square(z) * S(-0.5) - ls) - static_cast<S>(u.cols()) * half_log_2pi;
   }
 
@@ -128,9 +129,9 @@ struct Tanh {
     u.resize(mean.rows(), mean.cols());
     a.resize(mean.rows(), mean.cols());
     for (Index i = 0; i < mean.size(); ++i) {
-      const S sigma = std::exp(clip_log_std(log_std.data()[i]));
+      const S sigma = math::exp(clip_log_std(log_std.data()[i]));
       u.data()[i] = mean.data()[i] + sigma * static_cast<S>(rng.normal());
-      a.data()[i] = std::tanh(u.data()[i]);
+      a.data()[i] = math::tanh(u.data()[i]);
     }
   }
   template <class S>
@@ -159,11 +160,11 @@ struct Tanh {
   template <class S>
   S gaussian_log_density_row(const Matrix<S>& mean, const Matrix<S>& log_std, const Matrix<S>& u,
                              Index row) const {
-    const S half_log_2pi = static_cast<S>(0.5 * std::log(2 * std::numbers::pi));
+    const S half_log_2pi = static_cast<S>(0.5 * math::log(2 * std::numbers::pi));
     S sum = 0;
     for (Index j = 0; j < mean.cols(); ++j) {
       const S ls = clip_log_std(log_std(row, j));
-      const S z = (u(row, j) - mean(row, j)) * std::exp(-ls);
+      const S z = (u(row, j) - mean(row, j)) * math::exp(-ls);
       sum += S(-0.5) * z * z - ls - half_log_2pi;
     }
     return sum;
@@ -183,7 +184,7 @@ struct Tanh {
 
   template <class S>
   static Matrix<S> mode(const Matrix<S>& mean) {
-    return mean.array().tanh().matrix();
+    return math::tanh(mean.array()).matrix();
   }
 
   /// u = atanh(a), with |a| first clamped to 1 - 4 eps(S) so that a rounded +-1 stays finite.

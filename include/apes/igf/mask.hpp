@@ -22,6 +22,7 @@
 
 #include "apes/autodiff.hpp"
 #include "apes/core/error.hpp"
+#include "apes/core/math.hpp"
 #include "apes/core/types.hpp"
 #include "apes/nn/parameter.hpp"
 
@@ -68,7 +69,7 @@ class Mask {
 
   /// exp(l - max l), 1 x dim: the factor applied to each input dimension.
   Matrix<S> weights() const {
-    return (logits_.value.array() - logits_.value.maxCoeff()).exp().matrix();
+    return math::exp(logits_.value.array() - logits_.value.maxCoeff()).matrix();
   }
   /// softmax(l), 1 x dim: the mask as a distribution (its entropy is H(m)).
   Matrix<S> probabilities() const {
@@ -80,7 +81,7 @@ class Mask {
   void apply_inplace(Eigen::MatrixBase<Derived>& x) const {
     if (x.cols() != dim()) throw Error("igf::Mask: the input has the wrong width", logits_.name);
     const S m = logits_.value.maxCoeff();
-    for (Index j = 0; j < dim(); ++j) x.col(j) *= std::exp(logits_.value(0, j) - m);
+    for (Index j = 0; j < dim(); ++j) x.col(j) *= math::exp(logits_.value(0, j) - m);
   }
   /// H(m) in nats.
   double entropy_nats() const {
@@ -88,7 +89,7 @@ class Mask {
     double h = 0;
     for (Index j = 0; j < dim(); ++j) {
       const double pj = static_cast<double>(p(0, j));
-      if (pj > 0) h -= pj * std::log(pj);
+      if (pj > 0) h -= pj * math::log(pj);
     }
     return h;
   }

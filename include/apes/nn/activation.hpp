@@ -4,6 +4,7 @@
 #include <string_view>
 
 #include "apes/autodiff.hpp"
+#include "apes/core/math.hpp"
 #include "apes/core/types.hpp"
 
 namespace apes::nn {
@@ -45,7 +46,7 @@ void activate_inplace(Activation a, Matrix<S>& x) {
       x = x.cwiseMax(S(0));
       return;
     case Activation::Tanh:
-      x = x.array().tanh().matrix();
+      x = math::tanh(x.array()).matrix();
       return;
   }
 }

@@ -20,6 +20,7 @@
 
 #include "apes/autodiff/gemm.hpp"
 #include "apes/core/error.hpp"
+#include "apes/core/math.hpp"
 #include "apes/core/types.hpp"
 #include "apes/nn/parameter.hpp"
 
@@ -126,8 +127,8 @@ class Adam {
   void prepare(R& params) {
     init_state(params);
     ++t_;
-    const double bc1 = 1.0 - std::pow(config_.beta1, static_cast<double>(t_));
-    const double bc2 = 1.0 - std::pow(config_.beta2, static_cast<double>(t_));
+    const double bc1 = 1.0 - math::pow_int(config_.beta1, static_cast<unsigned long long>(t_));
+    const double bc2 = 1.0 - math::pow_int(config_.beta2, static_cast<unsigned long long>(t_));
     b1_ = static_cast<S>(config_.beta1);
     b2_ = static_cast<S>(config_.beta2);
     step_size_ = static_cast<S>(config_.lr / bc1);
@@ -174,7 +175,7 @@ class Adam {
           mk = b1_ * mk + (S(1) - b1_) * gk;
           vk = b2_ * vk + (S(1) - b2_) * gk.square();
         }
-        wk -= step_size_ * mk / (vk.sqrt() * inv_sqrt_bc2_ + eps_);
+        wk -= step_size_ * mk / (math::sqrt(vk) * inv_sqrt_bc2_ + eps_);
       }
     }
   }

@@ -13,6 +13,7 @@
 #include <span>
 
 #include "apes/core/error.hpp"
+#include "apes/core/math.hpp"
 #include "apes/core/types.hpp"
 #include "apes/env/concepts.hpp"
 
@@ -42,7 +43,7 @@ struct ActionMap {
     for (std::size_t j = 0; j < d; ++j) {
       const double lo = static_cast<double>(E::action_low[j]);
       const double hi = static_cast<double>(E::action_high[j]);
-      const double x = std::tanh(static_cast<double>(u[j]));
+      const double x = math::tanh(static_cast<double>(u[j]));
       out[j] = static_cast<Real>(lo + (x + 1.0) * 0.5 * (hi - lo));
     }
     return out;
@@ -58,7 +59,7 @@ struct ActionMap {
   static void target(const Action& env_a, double clip, std::span<S> u) {
     check(clip > 0 && clip < 1, "ActionMap::target: clip must lie in (0, 1)");
     for (std::size_t j = 0; j < d; ++j)
-      u[j] = static_cast<S>(std::atanh(std::clamp(squashed(env_a, j), -clip, clip)));
+      u[j] = static_cast<S>(math::atanh(std::clamp(squashed(env_a, j), -clip, clip)));
   }
 };
 

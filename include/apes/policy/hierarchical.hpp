@@ -17,6 +17,7 @@
 #include <string>
 
 #include "apes/autodiff.hpp"
+#include "apes/core/math.hpp"
 #include "apes/core/rng.hpp"
 #include "apes/core/types.hpp"
 #include "apes/dist/categorical.hpp"
@@ -50,12 +51,12 @@ template <class S>
 S mixture_log_prob_packed_row(const Tanh& dist, const Matrix<S>& logits, const Matrix<S>& heads,
                               Index row, std::span<const S> u) {
   const Index k = logits.cols(), d = static_cast<Index>(u.size()), w = heads.cols() / 2;
-  const S half_log_2pi = static_cast<S>(0.5 * std::log(2 * std::numbers::pi));
+  const S half_log_2pi = static_cast<S>(0.5 * math::log(2 * std::numbers::pi));
   S lmax = logits(row, 0);
   for (Index z = 1; z < k; ++z) lmax = std::max(lmax, logits(row, z));
   S norm = 0;
-  for (Index z = 0; z < k; ++z) norm += std::exp(logits(row, z) - lmax);
-  const S log_norm = lmax + std::log(norm);
+  for (Index z = 0; z < k; ++z) norm += math::exp(logits(row, z) - lmax);
+  const S log_norm = lmax + math::log(norm);
   S best = -std::numeric_limits<S>::infinity();
   S terms[64];
   check(k <= 64, "mixture_log_prob_packed_row supports at most 64 latents");
@@ -63,17 +64,17 @@ S mixture_log_prob_packed_row(const Tanh& dist, const Matrix<S>& logits, const M
     S t = logits(row, z) - log_norm;
     for (Index j = 0; j < d; ++j) {
       const S ls = dist.clip_log_std(heads(row, w + z * d + j));
-      const S e = (u[static_cast<std::size_t>(j)] - heads(row, z * d + j)) * std::exp(-ls);
+      const S e = (u[static_cast<std::size_t>(j)] - heads(row, z * d + j)) * math::exp(-ls);
       t += S(-0.5) * e * e - ls - half_log_2pi;
     }
     terms[z] = t;
     best = std::max(best, t);
   }
   S sum = 0;
-  for (Index z = 0; z < k; ++z) sum += std::exp(terms[z] - best);
+  for (Index z = 0; z < k; ++z) sum += math::exp(terms[z] - best);
   S corr = 0;
   for (Index j = 0; j < d; ++j) corr += dist::detail::log_dtanh(u[static_cast<std::size_t>(j)]);
-  return best + std::log(sum) - corr;
+  return best + math::log(sum) - corr;
 }
 
 /// Draws (or, deterministic, takes the mode of) u ~ pi^L(. | z) for row `row` of a packed
@@ -88,7 +89,7 @@ void sample_component(const Tanh& dist, const Matrix<S>& heads, Index row, Index
     if (deterministic) {
       u[static_cast<std::size_t>(j)] = mean;
     } else {
-      const S sigma = std::exp(dist.clip_log_std(heads(row, w + z * d + j)));
+      const S sigma = math::exp(dist.clip_log_std(heads(row, w + z * d + j)));
       u[static_cast<std::size_t>(j)] = mean + sigma * static_cast<S>(rng.normal());
     }
   }

@@ -1,0 +1,274 @@
+// Elementwise functions that give the same bits for an element wherever it is computed.
+//
+// Why: a vectorised Eigen expression such as `x.array().exp()` computes whole packets with
+// Eigen's polynomial and the elements left over at the end of a row with the C library's scalar
+// `expf`, and a scalar `std::exp` is whatever variant glibc chose for this CPU at load time
+// (its FMA, FMA4, AVX or SSE2 build) and whatever this glibc release implements. So one element's
+// value depended on its column, on the batch size, on the CPU's features and on the C library.
+// Here every function is one packet algorithm (Eigen's, at the instruction set this binary was
+// compiled for) and the scalar form is one lane of it: `math::exp(x)` broadcasts x to a packet
+// and keeps lane 0, and the Eigen functors below give the same packet algorithm to the bulk of an
+// array expression and the same one-lane form to its tail. The result depends only on the
+// compiler, the compile flags and Eigen's version, not on the CPU it runs on nor on libm
+// (docs/reproduce.md, "Same seed, another CPU").
+//
+// The square root is the exact instruction, never Eigen's fast-math estimate (sqrt_packet).
+//
+// Conventions, for float and double alike: exp underflows to exactly 0 below the packet
+// algorithm's range (Eigen's clamp would return the smallest normal instead), NaN in gives NaN
+// out, exp(+inf) = +inf, log(0) = -inf, log of a negative number is NaN. Accuracy: a few ULP
+// (tests/core/test_math.cpp measures it against the C library over wide ranges).
+#pragma once
+
+#include <Eigen/Core>
+#include <cmath>
+#include <concepts>
+#include <limits>
+#include <type_traits>
+
+namespace apes::math {
+
+namespace detail {
+
+namespace ei = Eigen::internal;
+
+/// The full packet of scalar S at this build's instruction set (S itself when not vectorised).
+template <class S>
+using Packet = typename ei::packet_traits<S>::type;
+
+template <class P>
+using ScalarOf = typename ei::unpacket_traits<P>::type;
+
+template <class P>
+P cst(double v) {
+  return ei::pset1<P>(ScalarOf<P>(v));
+}
+
+/// x where x is NaN, r elsewhere.
+template <class P>
+P keep_nan(const P& x, const P& r) {
+  return ei::pselect(ei::pcmp_eq(x, x), r, x);
+}
+
+/// The lowest argument of the packet exp (Eigen clamps below it; below it we return 0).
+template <class S>
+constexpr double exp_lo() {
+  return std::is_same_v<S, float> ? -88.723 : -709.784;
+}
+
+template <class P>
+P exp_packet(const P& x) {
+  using S = ScalarOf<P>;
+  const P r = ei::pexp(x);
+  const P zero = ei::pzero(x);
+  return keep_nan(x, ei::pselect(ei::pcmp_lt(x, cst<P>(exp_lo<S>())), zero, r));
+}
+
+template <class P>
+P log_packet(const P& x) {
+  return keep_nan(x, ei::plog(x));
+}
+
+template <class P>
+P log1p_packet(const P& x) {
+  // Kahan's log1p on the packet log (Eigen's generic_plog1p), for float and double alike.
+  return keep_nan(x, ei::generic_plog1p(x));
+}
+
+template <class P>
+P expm1_packet(const P& x) {
+  // Kahan's expm1 on the packet exp; below exp's range exp(x) - 1 is -1 to every digit.
+  using S = ScalarOf<P>;
+  const P r = ei::generic_expm1(x);
+  return keep_nan(x, ei::pselect(ei::pcmp_lt(x, cst<P>(exp_lo<S>())), cst<P>(-1.0), r));
+}
+
+template <class P>
+P tanh_packet(const P& x) {
+  using S = ScalarOf<P>;
+  if constexpr (std::is_same_v<S, float>) {
+    // Eigen's rational approximation (its float tanh): exact -1/+1 beyond |x| ~ 9, x near 0.
+    return keep_nan(x, ei::ptanh(x));
+  } else {
+    // tanh(x) = sign(x) * -expm1(-2|x|) / (2 + expm1(-2|x|)): no cancellation near 0, and
+    // +-1 exactly once exp(-2|x|) is below half an ULP of 1.
+    const P ax = ei::pabs(x);
+    const P e = expm1_packet(ei::pmul(cst<P>(-2.0), ax));
+    const P t = ei::pdiv(ei::pnegate(e), ei::padd(cst<P>(2.0), e));
+    return keep_nan(x, ei::pselect(ei::pcmp_lt(x, ei::pzero(x)), ei::pnegate(t), t));
+  }
+}
+
+template <class P>
+P sigmoid_packet(const P& x) {
+  // 1 / (1 + e^-x) for x >= 0 and e^x / (1 + e^x) below: never exp of a large positive number.
+  const P e = exp_packet(ei::pnegate(ei::pabs(x)));  // e^-|x| in (0, 1]
+  const P one = cst<P>(1.0);
+  const P d = ei::padd(one, e);
+  const P r = ei::pselect(ei::pcmp_lt(x, ei::pzero(x)), ei::pdiv(e, d), ei::pdiv(one, d));
+  return keep_nan(x, r);
+}
+
+/// The correctly rounded square root of every lane. Not Eigen's psqrt: under EIGEN_FAST_MATH (its
+/// default) Eigen computes a float packet's square root from the CPU's reciprocal-square-root
+/// estimate (vrsqrtps) and one Newton step, and that estimate differs between CPU vendors, so
+/// the same binary gave other bits on an Intel CPU than on an AMD one. sqrtps is exact on all.
+template <class P>
+P sqrt_packet(const P& x) {
+  using S = ScalarOf<P>;
+  if constexpr (std::is_same_v<P, S>) {
+    return std::sqrt(x);
+#if defined(EIGEN_VECTORIZE_AVX512)
+  } else if constexpr (std::is_same_v<P, ei::Packet16f>) {
+    return _mm512_sqrt_ps(x);
+#endif
+#if defined(EIGEN_VECTORIZE_AVX)
+  } else if constexpr (std::is_same_v<P, ei::Packet8f>) {
+    return _mm256_sqrt_ps(x);
+#endif
+#if defined(EIGEN_VECTORIZE_SSE2)
+  } else if constexpr (std::is_same_v<P, ei::Packet4f>) {
+    return _mm_sqrt_ps(x);
+#endif
+  } else {
+    static_assert(std::is_same_v<S, double>,
+                  "sqrt_packet: a float packet of this instruction set has no exact square root "
+                  "here; add it");
+    return ei::psqrt(x);  // Eigen's double square roots are the exact instruction everywhere
+  }
+}
+
+/// Lane 0 of `f` applied to a packet holding x in every lane.
+template <class S, class F>
+S one_lane(S x, F f) {
+  if constexpr (ei::packet_traits<S>::Vectorizable) {
+    return ei::pfirst(f(ei::pset1<Packet<S>>(x)));
+  } else {
+    return f(x);
+  }
+}
+
+}  // namespace detail
+
+// --- scalars ---------------------------------------------------------------------------------
+
+template <std::floating_point S>
+S sqrt(S x) {
+  return std::sqrt(x);  // IEEE: correctly rounded on every CPU
+}
+template <std::floating_point S>
+S exp(S x) {
+  return detail::one_lane(x, [](const auto& p) { return detail::exp_packet(p); });
+}
+template <std::floating_point S>
+S log(S x) {
+  return detail::one_lane(x, [](const auto& p) { return detail::log_packet(p); });
+}
+template <std::floating_point S>
+S log1p(S x) {
+  return detail::one_lane(x, [](const auto& p) { return detail::log1p_packet(p); });
+}
+template <std::floating_point S>
+S expm1(S x) {
+  return detail::one_lane(x, [](const auto& p) { return detail::expm1_packet(p); });
+}
+template <std::floating_point S>
+S tanh(S x) {
+  return detail::one_lane(x, [](const auto& p) { return detail::tanh_packet(p); });
+}
+template <std::floating_point S>
+S sigmoid(S x) {
+  return detail::one_lane(x, [](const auto& p) { return detail::sigmoid_packet(p); });
+}
+/// atanh(x) = log1p(2x / (1 - x)) / 2.
+template <std::floating_point S>
+S atanh(S x) {
+  return S(0.5) * log1p(S(2) * x / (S(1) - x));
+}
+/// log(1 + e^x), stable for large |x|: max(x, 0) + log1p(e^-|x|).
+template <std::floating_point S>
+S softplus(S x) {
+  return (x > S(0) ? x : S(0)) + log1p(exp(-(x < S(0) ? -x : x)));
+}
+/// b^n for an integer n >= 0 by repeated squaring: the same multiplications everywhere.
+inline double pow_int(double b, unsigned long long n) {
+  double r = 1.0;
+  while (n != 0) {
+    if (n & 1ULL) r *= b;
+    b *= b;
+    n >>= 1;
+  }
+  return r;
+}
+
+// --- Eigen functors: the packet algorithm on the bulk, one lane of it on the tail ------------
+
+#define APES_MATH_FUNCTOR(Name, fn)                                             \
+  struct Name {                                                                 \
+    template <class S>                                                          \
+    S operator()(const S& x) const {                                            \
+      return math::fn(x);                                                       \
+    }                                                                           \
+    template <class P>                                                          \
+    P packetOp(const P& x) const {                                              \
+      return detail::fn##_packet(x);                                            \
+    }                                                                           \
+  };
+APES_MATH_FUNCTOR(SqrtOp, sqrt)
+APES_MATH_FUNCTOR(ExpOp, exp)
+APES_MATH_FUNCTOR(LogOp, log)
+APES_MATH_FUNCTOR(Log1pOp, log1p)
+APES_MATH_FUNCTOR(Expm1Op, expm1)
+APES_MATH_FUNCTOR(TanhOp, tanh)
+APES_MATH_FUNCTOR(SigmoidOp, sigmoid)
+#undef APES_MATH_FUNCTOR
+
+// --- array expressions --------------------------------------------------------------------------
+
+template <class D>
+auto sqrt(const Eigen::ArrayBase<D>& x) {
+  return x.unaryExpr(SqrtOp{});
+}
+template <class D>
+auto exp(const Eigen::ArrayBase<D>& x) {
+  return x.unaryExpr(ExpOp{});
+}
+template <class D>
+auto log(const Eigen::ArrayBase<D>& x) {
+  return x.unaryExpr(LogOp{});
+}
+template <class D>
+auto log1p(const Eigen::ArrayBase<D>& x) {
+  return x.unaryExpr(Log1pOp{});
+}
+template <class D>
+auto expm1(const Eigen::ArrayBase<D>& x) {
+  return x.unaryExpr(Expm1Op{});
+}
+template <class D>
+auto tanh(const Eigen::ArrayBase<D>& x) {
+  return x.unaryExpr(TanhOp{});
+}
+template <class D>
+auto sigmoid(const Eigen::ArrayBase<D>& x) {
+  return x.unaryExpr(SigmoidOp{});
+}
+
+}  // namespace apes::math
+
+// Eigen vectorises a custom functor only when its traits say it has a packet form.
+namespace Eigen::internal {
+#define APES_MATH_FUNCTOR_TRAITS(Name, cost)                                              \
+  template <>                                                                            \
+  struct functor_traits<apes::math::Name> {                                              \
+    enum { Cost = cost, PacketAccess = 1 };                                              \
+  };
+APES_MATH_FUNCTOR_TRAITS(SqrtOp, 10)
+APES_MATH_FUNCTOR_TRAITS(ExpOp, 20)
+APES_MATH_FUNCTOR_TRAITS(LogOp, 20)
+APES_MATH_FUNCTOR_TRAITS(Log1pOp, 30)
+APES_MATH_FUNCTOR_TRAITS(Expm1Op, 40)
+APES_MATH_FUNCTOR_TRAITS(TanhOp, 30)
+APES_MATH_FUNCTOR_TRAITS(SigmoidOp, 30)
+#undef APES_MATH_FUNCTOR_TRAITS
+}  // namespace Eigen::internal
