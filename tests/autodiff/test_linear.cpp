@@ -50,8 +50,8 @@ TEST_CASE("gemm in float agrees with Eigen on a layer-sized product") {
 }
 
 TEST_CASE("gemm's bits depend on the shape alone: not on the threads, nor on the CPU's caches") {
-  // Eigen sizes its own product's blocks from the cache sizes it reads from the CPU, and splits
-  // it over as many threads as it has; gemm's blocks and panels are a function of the shape.
+  // Eigen sizes its own product's blocks from the cache sizes it reads from the CPU; gemm's blocks
+  // are a function of the shape, and its split into one panel per thread changes no bits.
   const int threads = Eigen::nbThreads();
   const std::ptrdiff_t l1 = Eigen::l1CacheSize(), l2 = Eigen::l2CacheSize(),
                        l3 = Eigen::l3CacheSize();
@@ -66,7 +66,9 @@ TEST_CASE("gemm's bits depend on the shape alone: not on the threads, nor on the
   bool eigen_changed = false;
   for (Index m : {30, 128, 257, 3840}) {
     for (Index k : {40, 200, 1000}) {
-      const apes::MatrixR a = random(rng, m, k).cast<float>(), b = random(rng, k, 96).cast<float>();
+      // n = 96 splits C's rows over two threads (when m >= 96), n = 301 its columns.
+      const Index n = m >= 257 ? 96 : 301;
+      const apes::MatrixR a = random(rng, m, k).cast<float>(), b = random(rng, k, n).cast<float>();
       const apes::MatrixR at = a.transpose();
       apes::MatrixR ref, ref_t, c, eigen_ref, eigen_c;
       {

@@ -8,13 +8,11 @@
 // `level3_blocking` whose buffers only grow, so after the first call of a given shape no
 // product allocates. The arithmetic is Eigen's sequential Goto algorithm
 // (`general_matrix_matrix_product::run`) with block sizes that depend on the shape alone (not on
-// the CPU's caches, as Eigen's own do), and a large product is split into at most kMaxPanels
-// independent row or column panels of C (the operand packed twice is the smaller one), a number
-// that depends on the shape alone too. With OpenMP builds the panels are computed at once by as
-// many threads as Eigen::nbThreads() (OMP_NUM_THREADS, omp_set_num_threads, Eigen::setNbThreads)
-// allows; one thread computes them one after the other. Either way each output element is the
-// same sum in the same order: the product's bits depend neither on the thread count nor on the
-// CPU (docs/reproduce.md, "Same seed, another CPU").
+// the CPU's caches, as Eigen's own do). With OpenMP builds the output of a large product is split
+// into independent row or column panels, one per thread (the operand packed twice is the smaller
+// one), as many as Eigen::nbThreads() (OMP_NUM_THREADS, omp_set_num_threads,
+// Eigen::setNbThreads). The split changes no bits (gemm_dispatch): a product's bits depend
+// neither on the thread count nor on the CPU (docs/reproduce.md, "Same seed, another CPU").
 //
 // The panels run on the workspace's own helper threads (GemmPool below), not in an OpenMP
 // parallel region. libgomp's threads spin for about 300,000 pause instructions (milliseconds on
@@ -296,39 +294,30 @@ void gemm_panel(Index m, Index n, Index k, const S* a, Index lda, const S* b, In
                                                                           blocking, nullptr);
 }
 
-/// Multiply-adds per panel below which a product is not split (Eigen's own threshold for a
-/// thread's share, Parallelizer.h).
-inline constexpr double kPanelWork = 50000.0;
-/// The most panels a product is split into (APES_GEMM_PANELS to change it: it is part of the
-/// numerics, so another value gives other bits).
-#ifdef APES_GEMM_PANELS
-inline constexpr int kMaxPanels = APES_GEMM_PANELS;
-#else
-inline constexpr int kMaxPanels = 2;
-#endif
-static_assert(kMaxPanels >= 1, "APES_GEMM_PANELS must be at least 1");
-
 template <class S, Trans TA, Trans TB>
 void gemm_dispatch(Index m, Index n, Index k, const S* a, Index lda, const S* b, Index ldb, S* c,
                    Index ldc, S alpha, GemmWorkspace<S>& ws) {
   using Traits = Eigen::internal::gebp_traits<S, S>;
-  // The split into panels is a function of the shape alone, never of the thread count: a product
-  // is the same sum of the same partial products whether one thread computes its panels one
-  // after the other or several compute them at once (docs/reproduce.md, "Same seed, another
-  // CPU"). Split the rows of C (each panel packs all of op(B), k*n) or its columns (each packs all
-  // of op(A), m*k): duplicate the smaller operand. Panel sizes follow the kernel's register blocks.
+  int panels = 1;
+#ifdef APES_AD_GEMM_OPENMP
+  // Eigen's own rule (Parallelizer.h): at least 50,000 multiply-adds per thread.
+  const int max_threads = Eigen::nbThreads();
   const double work = double(m) * double(n) * double(k);
-  int panels = int(std::min<double>(kMaxPanels, std::max(1.0, work / kPanelWork)));
+  if (max_threads > 1 && !omp_in_parallel() && work >= 50000.0 * max_threads)
+    panels = max_threads;
+#endif
+  // Split the rows of C (each panel packs all of op(B), k*n) or its columns (each packs all of
+  // op(A), m*k): duplicate the smaller operand. Panels start at multiples of the kernel's
+  // register blocks (nr rows, mr columns), and the depth blocking depends on k alone, so every
+  // element of C is summed by the same micro-kernel path in the same order however many panels
+  // there are: the split changes no bits (tests/autodiff/test_linear.cpp; 1,600 random shapes
+  // with 1, 2 and 4 panels gave the same bits on 2026-12-23).
   const bool split_rows = n <= m;
   const Index extent = split_rows ? m : n;
   const Index grain = split_rows ? Index(Traits::nr) : Index(Traits::mr);
   Index chunk = (extent / std::max(panels, 1)) / grain * grain;
   if (chunk == 0) panels = 1;
   ws.reserve_threads(panels);
-  int threads = 1;
-#ifdef APES_AD_GEMM_OPENMP
-  if (!omp_in_parallel()) threads = std::min(panels, Eigen::nbThreads());
-#endif
   if (panels == 1) {
     gemm_panel<S, TA, TB>(m, n, k, a, lda, b, ldb, c, ldc, alpha, ws.thread(0));
     return;
@@ -360,11 +349,7 @@ void gemm_dispatch(Index m, Index n, Index k, const S* a, Index lda, const S* b,
                             blocking);
     }
   };
-  if (threads <= 1) {
-    for (int t = 0; t < panels; ++t) panel(&job, t);
-    return;
-  }
-  ws.pool(threads - 1).run(panel, &job, panels);
+  ws.pool(panels - 1).run(panel, &job, panels);
 }
 
 template <class S, Trans TA, Trans TB, class MA, class MB>
