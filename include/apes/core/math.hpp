@@ -116,25 +116,26 @@ P sigmoid_packet(const P& x) {
 template <class P>
 P sqrt_packet(const P& x) {
   using S = ScalarOf<P>;
+  constexpr int lanes = ei::unpacket_traits<P>::size;
   if constexpr (std::is_same_v<P, S>) {
     return std::sqrt(x);
+  } else if constexpr (std::is_same_v<S, double>) {
+    return ei::psqrt(x);  // Eigen's double square roots are the exact instruction everywhere
 #if defined(EIGEN_VECTORIZE_AVX512)
-  } else if constexpr (std::is_same_v<P, ei::Packet16f>) {
+  } else if constexpr (lanes == 16) {
     return _mm512_sqrt_ps(x);
 #endif
 #if defined(EIGEN_VECTORIZE_AVX)
-  } else if constexpr (std::is_same_v<P, ei::Packet8f>) {
+  } else if constexpr (lanes == 8) {
     return _mm256_sqrt_ps(x);
 #endif
 #if defined(EIGEN_VECTORIZE_SSE2)
-  } else if constexpr (std::is_same_v<P, ei::Packet4f>) {
+  } else if constexpr (lanes == 4) {
     return _mm_sqrt_ps(x);
 #endif
   } else {
-    static_assert(std::is_same_v<S, double>,
-                  "sqrt_packet: a float packet of this instruction set has no exact square root "
-                  "here; add it");
-    return ei::psqrt(x);  // Eigen's double square roots are the exact instruction everywhere
+    static_assert(lanes == 0, "sqrt_packet: no exact square root for this float packet; add it");
+    return x;
   }
 }
 
