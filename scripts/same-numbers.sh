@@ -36,39 +36,22 @@ runs() {
 }
 runs "$1" "$3/a"
 runs "$2" "$3/b"
-/usr/bin/python3 - "$3/a" "$3/b" <<'PY'
-import json, os, sys
-a, b = sys.argv[1], sys.argv[2]
-wall = {"train_seconds", "wall_seconds", "from", "out", "command"}  # clock and paths
-
-def strip(x):
-    if isinstance(x, dict):
-        return {k: strip(v) for k, v in x.items() if k not in wall}
-    if isinstance(x, list):
-        return [strip(v) for v in x]
-    return x
-
-differ = compared = 0
-for root, _, files in os.walk(a):
-    for f in sorted(files):
-        p = os.path.join(root, f)
-        rel = os.path.relpath(p, a)
-        q = os.path.join(b, rel)
-        if f == "manifest.json" and "/state" in root:
-            continue  # holds the checksum of the saved state, which holds the wall clock
-        if not os.path.exists(q):
-            print("only in A:", rel); differ += 1; continue
-        x, y = open(p, "rb").read(), open(q, "rb").read()
-        if f.endswith(".json"):
-            same = strip(json.loads(x)) == strip(json.loads(y))
-        elif f == "metrics.csv":  # the 4th column is seconds
-            cut = lambda t: [r[:3] + r[4:] for r in (l.split(",") for l in t.decode().splitlines())]
-            same = cut(x) == cut(y)
-        else:
-            same = x == y
-        compared += 1
-        if not same:
-            print("differs:", rel); differ += 1
-print(f"{compared} files compared, {differ} differ")
+# The files are compared as tools/fingerprint.py hashes them: JSON without its wall-clock and path
+# fields, metrics.csv without its seconds column, the state's manifest (which hashes the wall
+# clock) left out.
+/usr/bin/python3 - "$3/a" "$3/b" "$(cd "$(dirname "${BASH_SOURCE[0]}")/../tools" && pwd)" <<'PY'
+import sys
+sys.path.insert(0, sys.argv[3])
+from fingerprint import hashes
+a, b = hashes(sys.argv[1]), hashes(sys.argv[2])
+differ = 0
+for rel in sorted(set(a) | set(b)):
+    if rel not in b:
+        print("only in A:", rel); differ += 1
+    elif rel not in a:
+        print("only in B:", rel); differ += 1
+    elif a[rel] != b[rel]:
+        print("differs:", rel); differ += 1
+print(f"{len(set(a) | set(b))} files compared, {differ} differ")
 sys.exit(1 if differ else 0)
 PY
