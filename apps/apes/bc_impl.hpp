@@ -27,7 +27,9 @@
 #include "apes/methods.hpp"
 #include "command.hpp"
 #include "environments.hpp"
+#include "output.hpp"
 #include "resume.hpp"
+#include "run_files.hpp"
 #include "stages.hpp"
 
 namespace apes::cli {
@@ -73,14 +75,22 @@ inline io::Stage1ConfigFile make_config(const BcOptions& o) {
   io::Stage1ConfigFile cfg;
   try {
     cfg = io::Stage1ConfigFile(stage1_preset(o.preset, o.env));
-    if (!o.config.empty()) io::load_config(o.config, cfg);
+    if (!o.config.empty()) {
+      io::load_config(o.config, cfg);
+      check_config_preset(o.config, io::to_json(cfg), o.preset);
+    }
+    refuse_owned_keys(o.overrides, kStage1OwnedKeys, "command line");
     if (!o.overrides.empty()) io::apply_overrides(cfg, o.overrides);
     if (o.seed_given) cfg.seed = o.seed;
     if (auto problem = cfg.validate(o.env))
       throw Error(*problem, o.config.empty() ? "config" : o.config);
+    if (auto problem = cfg.size_problem())
+      throw Error(*problem, o.config.empty() ? "config" : o.config);
   } catch (const Error& e) {
     throw UsageError(e.what());
   }
+  if (cfg.mask_lr == 0)
+    std::fprintf(stderr, "apes bc: warning: mask_lr is 0: the attention mask never learns\n");
   return cfg;
 }
 
@@ -95,25 +105,27 @@ int run_bc_on(const BcOptions& o) {
   if (o.out.empty()) throw UsageError("--out DIR is required");
   const io::Stage1ConfigFile cfg = bc_detail::make_config(o);
   const io::CheckpointKind state_kind{"apes.stage1-state", 1, o.env};
-  const std::filesystem::path out(o.out);
+  const std::filesystem::path dir(o.out);
   // The trainer is built from the command's config either way (same initial weights); a resumed
   // run then replaces its whole state with the saved one.
   auto trainer = std::make_unique<Trainer>(cfg);
+  Output output = Output::open(dir, RunKind::stage1, o.resume, o.overwrite);
   // E's own settings (the Stack expert's noise, ...): DIR/env.json, checked like config.json.
   const nlohmann::json settings = env_settings<E>();
+  StopMessage stop;
   if (o.resume) {
-    check_same(out, "config.json", io::to_json(cfg));
+    check_same(dir, "config.json", io::to_json(cfg));
     if (!settings.is_null()) {
-      if (std::filesystem::exists(out / "env.json"))
-        check_same(out, "env.json", settings);
+      if (std::filesystem::exists(dir / "env.json"))
+        check_same(dir, "env.json", settings);
       else
         std::fprintf(stderr,
                      "--resume: %s has no env.json (made before apes recorded it); the "
                      "environment's settings are not checked\n",
-                     out.string().c_str());
+                     dir.string().c_str());
     }
-    if (finished(out, "bc")) return 0;
-    const io::Checkpoint state = open_state(out, state_kind);
+    if (finished(dir, "bc")) return 0;
+    const io::Checkpoint state = open_state(dir, state_kind);
     try {
       trainer->load_state(state);
     } catch (const Error& e) {
@@ -122,11 +134,13 @@ int run_bc_on(const BcOptions& o) {
     std::fprintf(stderr, "stage 1: resuming at update %lld of %lld from %s\n",
                  static_cast<long long>(trainer->updates()),
                  static_cast<long long>(cfg.total_updates()),
-                 (out / kStateFolder).string().c_str());
+                 (dir / kStateFolder).string().c_str());
+    stop.set(last_state_note(dir, state.info().dump()));
   } else {
-    start_fresh(out);
-    io::save_config(out / "config.json", cfg);
-    if (!settings.is_null()) io::write_json(out / "env.json", settings);
+    start_fresh(output);
+    io::save_config(output.path() / "config.json", cfg);
+    if (!settings.is_null()) io::write_json(output.path() / "env.json", settings);
+    stop.set(no_state_yet(output));
   }
 
   const std::int64_t total = cfg.total_updates();
@@ -147,16 +161,19 @@ int run_bc_on(const BcOptions& o) {
           progress.update(p.update);
         },
         [&] {
-          write_state(out, state_kind, *trainer,
-                      {{"updates", trainer->updates()}, {"episodes", trainer->replay().added()}});
+          write_state(output, state_kind, *trainer,
+                      {{"updates", trainer->updates()}, {"episodes", trainer->replay().added()}},
+                      stop);
           if (o.inject_nan > 0 && trainer->updates() >= o.inject_nan)
             trainer->template prior<0>().parameters().back()->value(0, 0) =
                 NAN;  // APES's logit bias
         });
   } catch (const Error& e) {
-    throw fault_with_state(e, out);
+    throw fault_with_state(e, output);
   }
   progress.finish();
+  training_done(output, stop);
+  const std::filesystem::path out = output.path();
 
   std::fprintf(stderr, "evaluating ...\n");
   const Stage1Result r = trainer->evaluate();
@@ -197,6 +214,7 @@ int run_bc_on(const BcOptions& o) {
                     {"probability", m.probability}});
   att["dims"] = dims;
   io::write_json(out / "attention.json", att);
+  write_checksums(out);                         // the run as one unit (run_files.hpp)
   io::write_json(out / "result.json", result);  // last: its presence marks a finished run
 
   io::Table table({{"prior", 0},

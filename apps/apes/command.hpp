@@ -17,6 +17,8 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <charconv>
+#include <cstdint>
 #include <exception>
 #include <filesystem>
 #include <iostream>
@@ -36,6 +38,21 @@ inline constexpr int kUsageError = 2;
 struct UsageError : std::runtime_error {
   using std::runtime_error::runtime_error;
 };
+
+/// The values of an unsigned option (--seed, --episodes ...): a whole number in [0, max] in decimal
+/// digits. CLI11 alone reads "-1" into an unsigned option as its largest value and 2^64 or more
+/// as 2^64 - 1; config files refuse both, and so does the command line.
+inline CLI::Validator whole_number(std::uint64_t max = UINT64_MAX) {
+  return CLI::Validator(
+      [max](std::string& s) -> std::string {
+        std::uint64_t v = 0;
+        const auto [end, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+        if (s.empty() || ec != std::errc() || end != s.data() + s.size() || v > max)
+          return "'" + s + "' is not a whole number in [0, " + std::to_string(max) + "]";
+        return {};
+      },
+      "", "whole_number");
+}
 
 /// What a subcommand's callback reports back to main.
 struct Outcome {

@@ -36,9 +36,11 @@ void setup_expert(CLI::App& app, Outcome& outcome) {
                   "task by name (" +
                       join(kStackSourceTaskNames) + ")");
   cmd->add_option("--episodes", opt->episodes, "Number of episodes")
+      ->check(whole_number())
       ->check(CLI::Range(std::size_t{1}, std::size_t{1000000000}))
       ->capture_default_str();
   cmd->add_option("--seed", opt->seed, "Random seed (the expert's draws and initial states)")
+      ->check(whole_number())
       ->capture_default_str();
   cmd->add_flag("--json", opt->json,
                 "Print one JSON object (env, task, episodes, seed, return_mean, return_std, "

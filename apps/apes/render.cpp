@@ -414,6 +414,7 @@ void setup_render(CLI::App& app, Outcome& outcome) {
                   "Task: blocks-4 (default), source (one drawn from the seed), or " +
                       join(kStackSourceTaskNames));
   cmd->add_option("--seed", opt->seed, "Random seed (the expert's action noise)")
+      ->check(whole_number())
       ->capture_default_str();
   cmd->add_option("--out", opt->out, "Output directory (created)")->required();
   cmd->add_option("--width", opt->width, "Image width in pixels")

@@ -12,6 +12,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -19,6 +20,7 @@
 #include "apes/io/checkpoint.hpp"
 #include "apes/io/json_file.hpp"
 #include "command.hpp"
+#include "output.hpp"
 #include "../trainers/state.hpp"
 
 #ifdef _OPENMP
@@ -38,13 +40,21 @@ inline int thread_count() {
 #endif
 }
 
-/// A fresh run: creates DIR and DIR/state/ and removes a previous run's state and result, so that
-/// a later --resume never continues or reports someone else's run.
-inline void start_fresh(const std::filesystem::path& dir) {
-  const auto run = io::RunDirectory::create(dir);
-  std::filesystem::remove(run.file("result.json"));
-  std::filesystem::remove_all(run.file(kStateFolder));
-  std::filesystem::create_directories(run.file(kStateFolder));
+/// A fresh run's training-state folder, in the folder it writes into (output.hpp).
+inline void start_fresh(const Output& output) {
+  std::filesystem::create_directories(output.path() / kStateFolder);
+}
+
+/// What SIGINT or SIGTERM says once DIR has a training state (`counts`: its manifest's info).
+inline std::string last_state_note(const std::filesystem::path& dir, const std::string& counts) {
+  return "the last good training state is in " + (dir / kStateFolder).string() +
+         (counts.empty() ? "" : " (" + counts + ")") +
+         "; continue with the same command and --resume (apes run, apes sweep: the same command)";
+}
+
+/// What SIGINT or SIGTERM says before the run's first training state.
+inline std::string no_state_yet(const Output& output) {
+  return "no training state was written yet" + output.unchanged_note() + "; start the run again";
 }
 
 /// --resume: the saved file `name` in DIR must equal what this command would write; otherwise a
@@ -110,19 +120,35 @@ inline io::Checkpoint open_state(const std::filesystem::path& dir, const io::Che
 
 /// Writes the trainer's state as the newest checkpoint in DIR/state/ (the previous one stays
 /// valid until this one's manifest is in place). `info` goes into the manifest.
+/// Then an --overwrite run takes the old run's place (Output::commit), and `stop` says where the
+/// state is. `extra` adds the command's own entries (stage 2: metrics.csv's rows).
 template <class Trainer>
-void write_state(const std::filesystem::path& dir, const io::CheckpointKind& kind, Trainer& trainer,
-                 nlohmann::json info) {
-  io::CheckpointWriter w(dir / kStateFolder, kind);
+void write_state(Output& output, const io::CheckpointKind& kind, Trainer& trainer,
+                 nlohmann::json info, StopMessage& stop,
+                 const std::function<void(io::CheckpointWriter&)>& extra = {}) {
+  io::CheckpointWriter w(output.path() / kStateFolder, kind);
   trainer.save_state(w);
+  if (extra) extra(w);
+  const std::string counts = info.dump();
   info["threads"] = thread_count();
   w.commit(info);
+  output.commit();
+  stop.set(last_state_note(output.path(), counts));
+}
+
+/// After training: a run without training states (checkpoint_every = 0) takes its place now, and
+/// an interrupt from here on says what it can.
+inline void training_done(Output& output, StopMessage& stop) {
+  if (!output.replacing()) return;
+  output.commit();
+  if (!std::filesystem::exists(output.path() / kStateFolder / io::kManifestFile))
+    stop.set("no training state was written (checkpoint_every is 0); start the run again");
 }
 
 /// The message of a numerical fault with where the last good training state is.
-inline Error fault_with_state(const Error& e, const std::filesystem::path& dir) {
-  const auto state = dir / kStateFolder;
-  std::string where = "no training state was written before it";
+inline Error fault_with_state(const Error& e, const Output& output) {
+  const auto state = output.path() / kStateFolder;
+  std::string where = "no training state was written before it" + output.unchanged_note();
   if (std::filesystem::exists(state / io::kManifestFile)) {
     where = "the last good training state is in " + state.string();
     try {

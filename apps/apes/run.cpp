@@ -19,6 +19,7 @@
 #include "apes/methods.hpp"
 #include "command.hpp"
 #include "environments.hpp"
+#include "output.hpp"
 #include "stages.hpp"
 
 namespace apes::cli {
@@ -31,7 +32,56 @@ struct RunOptions {
   std::string preset = "quick";
   std::uint64_t seed = 0;
   std::string out;
+  bool overwrite = false;
 };
+
+/// How a stage continues in `folder`: a run of its kind there is reused when finished, continued
+/// from its training state, or (stopped before its first state, or with --overwrite) replaced.
+template <class Options>
+void continue_or_replace(const std::filesystem::path& folder, RunKind kind, bool overwrite,
+                         Options& stage) {
+  const FolderContents c = inspect_folder(folder);
+  if (c.what != FolderContents::What::run || c.kind != kind) return;  // new (or refused there)
+  stage.overwrite = overwrite || (!c.finished && !c.has_state);
+  stage.resume = !stage.overwrite;
+}
+
+/// Runs a stage; a stage that continues a run of other options (--resume's refusal, which names
+/// the key) says how to replace it instead.
+template <class Options, class Stage>
+auto run_stage(const Options& stage, Stage&& body) {
+  try {
+    return body(stage);
+  } catch (const UsageError& e) {
+    if (!stage.resume) throw;
+    throw InputError(std::string(e.what()) +
+                         "; apes run: use another --out, or --overwrite to "
+                         "replace the run",
+                     stage.out);
+  }
+}
+
+/// The stage-1 run in `bc` must be of this command's --env, --preset and --seed (a stage 2 built
+/// on another one would be labelled with options it did not have).
+void check_stage1_options(const std::filesystem::path& bc, const RunOptions& o) {
+  const auto refuse = [&](const std::string& option, const std::string& has) {
+    throw InputError("the stage-1 run there was made with " + option + " " + has + ", not " +
+                         option + " " +
+                         (option == "--seed"     ? std::to_string(o.seed)
+                          : option == "--preset" ? o.preset
+                                                 : o.env) +
+                         ": use another --out, or --overwrite to replace both stages",
+                     bc.string());
+  };
+  const nlohmann::json cfg = io::read_json(bc / "config.json");
+  if (cfg.value("preset", "") != o.preset) refuse("--preset", cfg.value("preset", "?"));
+  if (!cfg.contains("seed") || cfg["seed"] != o.seed)
+    refuse("--seed", cfg.value("seed", nlohmann::json()).dump());
+  if (std::filesystem::exists(bc / "result.json")) {
+    const nlohmann::json r = io::read_json(bc / "result.json");
+    if (r.value("env", o.env) != o.env) refuse("--env", r.value("env", "?"));
+  }
+}
 
 int run_both(const RunOptions& o) {
   if (o.out.empty()) throw UsageError("--out DIR is required");
@@ -46,18 +96,21 @@ int run_both(const RunOptions& o) {
   }
   const std::filesystem::path out(o.out);
   const std::filesystem::path bc = out / "bc";
-  if (std::filesystem::exists(bc / "result.json") &&
-      std::filesystem::exists(bc / "checkpoint" / "pi_l.params")) {
-    std::fprintf(stderr, "stage 1: reusing the finished run in %s\n", bc.string().c_str());
-  } else {
-    BcOptions b;
-    b.env = o.env;
-    b.preset = o.preset;
-    b.seed = o.seed;
-    b.seed_given = true;
-    b.out = bc.string();
-    if (const int code = run_bc(b); code != 0) return code;
+  BcOptions b;
+  b.env = o.env;
+  b.preset = o.preset;
+  b.seed = o.seed;
+  b.seed_given = true;
+  b.out = bc.string();
+  continue_or_replace(bc, RunKind::stage1, o.overwrite, b);
+  if (b.resume) {
+    check_stage1_options(bc, o);
+    std::fprintf(stderr, "stage 1: %s run in %s\n",
+                 std::filesystem::exists(bc / "result.json") ? "reusing the finished"
+                                                             : "continuing the interrupted",
+                 bc.string().c_str());
   }
+  if (const int code = run_stage(b, run_bc); code != 0) return code;
   std::vector<nlohmann::json> results;
   for (const auto& m : methods) {
     TransferOptions t;
@@ -70,7 +123,8 @@ int run_both(const RunOptions& o) {
     t.seed_given = true;
     t.out = (out / m).string();
     t.quiet_table = true;
-    results.push_back(run_transfer(t));
+    continue_or_replace(out / m, RunKind::stage2, o.overwrite, t);
+    results.push_back(run_stage(t, run_transfer));
   }
   io::Table table({{"method", 0},
                    {"task", 0},
@@ -108,13 +162,20 @@ void setup_run(CLI::App& app, Outcome& outcome) {
   cmd->add_option("--method", opt->methods, "Method (repeatable; default apes)");
   cmd->add_option("--preset", opt->preset, "Preset of both stages: quick, paper or smoke")
       ->capture_default_str();
-  cmd->add_option("--seed", opt->seed, "Seed of both stages")->capture_default_str();
+  cmd->add_option("--seed", opt->seed, "Seed of both stages")
+      ->check(whole_number())
+      ->capture_default_str();
   cmd->add_option("--out", opt->out, "Output directory")->required();
+  cmd->add_flag("--overwrite", opt->overwrite,
+                "Replace the runs in DIR (each stays until its replacement has written its first "
+                "training state). Without it, finished runs of the same options are reused and "
+                "interrupted ones continued");
   cmd->footer(
       "Example:\n"
       "  apes run --task sparse-2 --method apes --method rec-sac --preset quick --out runs/main\n"
       "  apes run --env stack --method apes --method apes-h1 --preset quick --out runs/stack\n"
-      "Writes DIR/bc/ (stage 1, reused when finished) and DIR/<method>/ (stage 2) per method.");
+      "Writes DIR/bc/ (stage 1) and DIR/<method>/ (stage 2) per method. Run again, it reuses the\n"
+      "finished runs and continues interrupted ones (their options must be the command's).");
   cmd->callback([opt, &outcome] { run("run", outcome, [&] { return run_both(*opt); }); });
 }
 

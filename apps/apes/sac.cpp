@@ -113,15 +113,18 @@ void setup_sac(CLI::App& app, Outcome& outcome) {
   auto opt = std::make_shared<SacOptions>();
   cmd->add_option("--env", opt->env, "Environment: pendulum")->capture_default_str();
   cmd->add_option("--steps", opt->steps, "Environment steps")
+      ->check(whole_number())
       ->check(CLI::Range(std::size_t{1}, std::size_t{100000000}))
       ->capture_default_str();
-  cmd->add_option("--seed", opt->seed, "Random seed")->capture_default_str();
+  cmd->add_option("--seed", opt->seed, "Random seed")->check(whole_number())->capture_default_str();
   cmd->add_option("--out", opt->out, "Output directory (created); result.json goes there")
       ->required();
   cmd->add_option("--eval-every", opt->eval_every,
                   "Evaluate every N env steps for the curve (0: only at the end)")
+      ->check(whole_number(100000000))
       ->capture_default_str();
   cmd->add_option("--eval-episodes", opt->eval_episodes, "Deterministic evaluation episodes")
+      ->check(whole_number())
       ->check(CLI::Range(std::size_t{1}, std::size_t{100000}))
       ->capture_default_str();
   cmd->add_flag("--quiet", opt->quiet, "Print only the final line");

@@ -61,6 +61,7 @@
 #include "apes/methods.hpp"
 #include "command.hpp"
 #include "environments.hpp"
+#include "output.hpp"
 #include "stages.hpp"
 
 #ifdef APES_WITH_MPI
@@ -139,8 +140,10 @@ void check_overrides(const io::SweepSpec& spec, const std::vector<PlannedRun>& r
       stage1_checked[r.env] = true;
       try {
         io::Stage1ConfigFile cfg(stage1_preset(spec.preset, r.env));
+        refuse_owned_keys(r.overrides, kStage1OwnedKeys, "stage1_set");
         io::apply_overrides(cfg, r.overrides, "stage1_set");
         if (auto problem = cfg.validate(r.env)) throw Error(*problem, "stage1_set");
+        if (auto problem = cfg.size_problem()) throw Error(*problem, "stage1_set");
       } catch (const Error& e) {
         fail("stage1_set", e);
       }
@@ -156,8 +159,10 @@ void check_overrides(const io::SweepSpec& spec, const std::vector<PlannedRun>& r
     const std::string name = "groups[" + std::to_string(r.group) + "].stage2_set";
     try {
       io::Stage2ConfigFile cfg(stage2_preset(spec.preset, r.task, needs_prior));
+      refuse_owned_keys(r.overrides, kStage2OwnedKeys, name);
       io::apply_overrides(cfg, r.overrides, name);
       if (auto problem = cfg.validate()) throw Error(*problem, name);
+      if (auto problem = cfg.size_problem()) throw Error(*problem, name);
       if (cfg.task != r.task) throw Error("the overrides change the task", name);
     } catch (const Error& e) {
       fail(name, e);
@@ -166,7 +171,8 @@ void check_overrides(const io::SweepSpec& spec, const std::vector<PlannedRun>& r
 }
 
 /// The child's command line (after the executable) for a run in DIR.
-std::vector<std::string> command_of(const io::SweepSpec& spec, const PlannedRun& r, bool resume) {
+std::vector<std::string> command_of(const io::SweepSpec& spec, const PlannedRun& r, bool resume,
+                                    bool overwrite) {
   std::vector<std::string> a{"--threads", std::to_string(spec.threads)};
   if (r.stage == PlannedRun::Stage::one) {
     a.insert(a.end(), {"bc", "--env", r.env});
@@ -178,6 +184,7 @@ std::vector<std::string> command_of(const io::SweepSpec& spec, const PlannedRun&
   a.insert(a.end(), {"--preset", spec.preset, "--seed", std::to_string(r.seed), "--out", r.id});
   for (const auto& o : r.overrides) a.insert(a.end(), {"--set", o});
   if (resume) a.emplace_back("--resume");
+  if (overwrite) a.emplace_back("--overwrite");
   return a;
 }
 
@@ -337,12 +344,14 @@ class Sweep {
                        [](const auto& r) { return r.status == Status::pending; });
   }
 
-  /// The command of run i as it should start now (with --resume when it has a state or a result).
+  /// The command of run i as it should start now: with --resume when it has a state or a
+  /// result, with --overwrite when its folder holds a run that stopped before its first state.
   std::vector<std::string> command(std::size_t i) const {
     const auto& p = runs_[i].plan;
-    const bool resume = fs::exists(dir_ / p.id / "result.json") ||
-                        fs::exists(dir_ / p.id / "state" / "manifest.json");
-    return command_of(spec_, p, resume);
+    const FolderContents c = inspect_folder(dir_ / p.id);
+    const bool run = c.what == FolderContents::What::run;
+    return command_of(spec_, p, run && (c.finished || c.has_state),
+                      run && !c.finished && !c.has_state);
   }
 
   void started(std::size_t i, int rank) {
@@ -793,33 +802,6 @@ void print_summary(const Sweep& sweep) {
   std::fflush(stdout);
 }
 
-/// Holds DIR/.sweep.lock for the process's lifetime: two sweeps never run in one folder.
-class DirectoryLock {
- public:
-  explicit DirectoryLock(const fs::path& dir) {
-    const fs::path path = dir / ".sweep.lock";
-    fd_ = open(path.c_str(), O_RDWR | O_CREAT, 0644);
-    if (fd_ < 0)
-      throw InputError(std::string("cannot open the lock: ") + std::strerror(errno), path.string());
-    if (flock(fd_, LOCK_EX | LOCK_NB) != 0) {
-      char buf[32] = {};
-      [[maybe_unused]] const auto n = pread(fd_, buf, sizeof buf - 1, 0);
-      close(fd_);
-      throw InputError(std::string("another sweep is running in this folder (pid ") + buf + ")",
-                       dir.string());
-    }
-    const std::string pid = std::to_string(getpid());
-    [[maybe_unused]] const int t = ftruncate(fd_, 0);
-    [[maybe_unused]] const auto w = pwrite(fd_, pid.data(), pid.size(), 0);
-  }
-  DirectoryLock(const DirectoryLock&) = delete;
-  DirectoryLock& operator=(const DirectoryLock&) = delete;
-  ~DirectoryLock() { close(fd_); }
-
- private:
-  int fd_ = -1;
-};
-
 /// The planned runs and what their folders hold now (--dry-run).
 void print_plan(const Sweep& sweep) {
   for (std::size_t i = 0; i < sweep.size(); ++i) {
@@ -881,7 +863,9 @@ int run_sweep(const SweepOptions& o) {
     return 0;
   }
   fs::create_directories(dir);
-  DirectoryLock lock(dir);
+  // DIR/.sweep.lock for the process's lifetime: two sweeps never run in one folder.
+  const FolderLock lock(dir, ".sweep.lock", std::to_string(getpid()),
+                        "another sweep is running in this folder");
   io::write_json(dir / ("spec-" + spec.name + ".json"), io::to_json(spec));
   std::fprintf(
       stderr, "apes sweep %s: %zu runs (%zu finished earlier) into %s, %d at a time%s\n",

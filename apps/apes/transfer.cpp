@@ -79,6 +79,7 @@ void setup_transfer(CLI::App& app, Outcome& outcome) {
   cmd->add_option("--preset", opt->preset, "Hyperparameter preset: quick, paper or smoke")
       ->capture_default_str();
   cmd->add_option("--seed", opt->seed, "Seed of every random number (overrides the config's)")
+      ->check(whole_number())
       ->each([opt](const std::string&) { opt->seed_given = true; });
   cmd->add_option("--out", opt->out, "Output directory")->required();
   cmd->add_flag("--pretrained-high-level", opt->pretrained_high_level,
@@ -88,6 +89,9 @@ void setup_transfer(CLI::App& app, Outcome& outcome) {
   cmd->add_flag("--resume", opt->resume,
                 "Continue the interrupted run in DIR from its last training state (give the "
                 "run's original options; the result is bit-identical to an uninterrupted run)");
+  cmd->add_flag("--overwrite", opt->overwrite,
+                "Replace the stage-2 run in DIR (it stays until the new run has written its first "
+                "training state). Without it, DIR must be new or empty");
   // Testing only (hidden): poison a critic weight with NaN right after the first training-state
   // checkpoint at or after this env step, to exercise the numerical-fault stop.
   cmd->add_option("--inject-nan", opt->inject_nan)->group("");

@@ -7,15 +7,20 @@
 // state, for --resume), checkpoint/ and, last, result.json, and returns result.json.
 #pragma once
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -31,17 +36,27 @@
 #include "apes/methods.hpp"
 #include "command.hpp"
 #include "environments.hpp"
+#include "output.hpp"
 #include "resume.hpp"
+#include "run_files.hpp"
 #include "stages.hpp"
 
 namespace apes::cli {
+
+/// The training-state entry holding metrics.csv's rows (stage 2).
+inline constexpr const char* kMetricsEntry = "metrics_csv";
+
 namespace transfer_detail {
 
 inline io::Stage2ConfigFile make_config(const TransferOptions& o, bool with_prior) {
   io::Stage2ConfigFile cfg;
   try {
     cfg = io::Stage2ConfigFile(stage2_preset(o.preset, o.task, with_prior));
-    if (!o.config.empty()) io::load_config(o.config, cfg);
+    if (!o.config.empty()) {
+      io::load_config(o.config, cfg);
+      check_config_preset(o.config, io::to_json(cfg), o.preset);
+    }
+    refuse_owned_keys(o.overrides, kStage2OwnedKeys, "command line");
     if (!o.overrides.empty()) io::apply_overrides(cfg, o.overrides);
     if (o.seed_given) cfg.seed = o.seed;
     if (cfg.task != o.task)
@@ -49,9 +64,14 @@ inline io::Stage2ConfigFile make_config(const TransferOptions& o, bool with_prio
                   o.config.empty() ? "config" : o.config);
     if (auto problem = cfg.validate())
       throw Error(*problem, o.config.empty() ? "config" : o.config);
+    if (auto problem = cfg.size_problem())
+      throw Error(*problem, o.config.empty() ? "config" : o.config);
   } catch (const Error& e) {
     throw UsageError(e.what());
   }
+  if (cfg.alpha_lr == 0)
+    std::fprintf(stderr,
+                 "apes transfer: warning: alpha_lr is 0: a SAC temperature stays initial_alpha\n");
   return cfg;
 }
 
@@ -99,8 +119,10 @@ inline std::string stage1_fingerprint(const std::filesystem::path& dir) {
   return text;
 }
 
-/// --resume of a stage-2 run: its run.json must be this command's. A run made before stage-2
-/// runs recorded their stage-1 fingerprint is accepted without that check (said on stderr).
+/// --resume of a stage-2 run: its run.json must be this command's. --from is compared as a folder
+/// (DIR/, ./DIR and an absolute path to DIR are the same run), its modules by the fingerprint. A
+/// run made before stage-2 runs recorded their stage-1 fingerprint is accepted without that check
+/// (said on stderr).
 inline void check_same_run(const std::filesystem::path& out, nlohmann::json command) {
   if (command.contains("from_checkpoint") && !command["from_checkpoint"].get<std::string>().empty())
     try {
@@ -112,37 +134,67 @@ inline void check_same_run(const std::filesystem::path& out, nlohmann::json comm
                      (out / "run.json").string().c_str());
         command.erase("from_checkpoint");
       }
+      std::error_code ec;
+      if (saved.is_object() && saved.contains("from") && saved["from"].is_string() &&
+          std::filesystem::equivalent(saved["from"].get<std::string>(),
+                                      command["from"].get<std::string>(), ec))
+        command["from"] = saved["from"];
     } catch (const Error&) {
       // check_same reports the unreadable file
     }
   check_same(out, "run.json", command);
 }
 
-/// metrics.csv: a header, then one flushed row per progress report. A resumed run keeps the
-/// first `keep` bytes (what the file held at the training-state checkpoint) and appends.
+/// metrics.csv: a header, then one row per progress report, written at once (write(2)) and
+/// synced before every training state that counts it (sync(), which returns the rows for the
+/// state). A resumed run rewrites the file with the rows its training state holds (`rows`; a state
+/// of an older apes holds only their byte count, `keep`, and the file is cut back to it) and
+/// appends. The rows are kept in memory too: the file's folder may be renamed under it
+/// (--overwrite, output.hpp), the open file follows.
 class Metrics {
  public:
-  explicit Metrics(const std::filesystem::path& path, std::optional<std::uintmax_t> keep = {}) {
-    if (keep) {
+  explicit Metrics(const std::filesystem::path& path, std::optional<std::uintmax_t> keep = {},
+                   std::optional<std::vector<std::uint8_t>> rows = {})
+      : path_(path) {
+    if (rows) {
+      write_file_atomically(path, *rows);
+      text_.assign(rows->begin(), rows->end());
+    } else if (keep) {
       std::error_code ec;
+      const auto size = std::filesystem::file_size(path, ec);
+      if (ec || size < *keep)
+        throw InputError("metrics.csv holds " + (ec ? std::string("no") : std::to_string(size)) +
+                             " bytes, the training state counts " + std::to_string(*keep) +
+                             " (cut short by a crash); the rows cannot be rebuilt from this "
+                             "state: start the run again with --overwrite",
+                         path.string());
       std::filesystem::resize_file(path, *keep, ec);
       if (ec)
         throw Error("cannot cut the file back to the checkpoint: " + ec.message(), path.string());
-      out_.open(path, std::ios::app);
-    } else {
-      out_.open(path, std::ios::trunc);
+      const auto bytes = read_file_bytes(path);
+      text_.assign(bytes.begin(), bytes.end());
     }
-    if (!out_) throw Error("cannot write the file", path.string());
-    if (keep) {
-      bytes_ = *keep;
-    } else {
+    const bool append = rows || keep;
+    fd_ =
+        ::open(path.c_str(), O_WRONLY | O_CREAT | O_CLOEXEC | (append ? O_APPEND : O_TRUNC), 0644);
+    if (fd_ < 0)
+      throw Error(std::string("cannot write the file: ") + std::strerror(errno), path.string());
+    if (!append)
       write(
           "env_steps,updates,episodes,seconds,train_return,eval_return,critic_loss,q_mean,"
           "kl_prior,kl_uniform,alpha,ratio_mean,target_mean\n");
-    }
   }
-  /// The bytes the file holds (every row is flushed).
-  std::uintmax_t bytes() const { return bytes_; }
+  Metrics(const Metrics&) = delete;
+  Metrics& operator=(const Metrics&) = delete;
+  ~Metrics() { ::close(fd_); }
+  /// The bytes the file holds.
+  std::uintmax_t bytes() const { return text_.size(); }
+  /// Makes the rows durable (fsync) and returns them, for the training state that counts them.
+  std::span<const std::uint8_t> sync() const {
+    if (::fsync(fd_) != 0)
+      throw Error(std::string("cannot sync the file: ") + std::strerror(errno), path_.string());
+    return {reinterpret_cast<const std::uint8_t*>(text_.data()), text_.size()};
+  }
   void row(const Stage2Progress& p) {
     const Stage2Losses& l = *p.losses;
     char buf[512];
@@ -156,12 +208,19 @@ class Metrics {
 
  private:
   void write(const std::string& text) {
-    out_ << text;
-    out_.flush();
-    bytes_ += text.size();
+    std::size_t done = 0;
+    while (done < text.size()) {
+      const auto n = ::write(fd_, text.data() + done, text.size() - done);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0)
+        throw Error(std::string("cannot write the file: ") + std::strerror(errno), path_.string());
+      done += static_cast<std::size_t>(n);
+    }
+    text_ += text;
   }
-  std::ofstream out_;
-  std::uintmax_t bytes_ = 0;
+  std::filesystem::path path_;
+  int fd_ = -1;
+  std::string text_;  // every byte of the file
 };
 
 }  // namespace transfer_detail
@@ -177,14 +236,19 @@ nlohmann::json transfer_on(const TransferOptions& o) {
                      " has a flat policy, no high level to take from stage 1");
   const bool needs_stage1 = methods::needs_stage1_v<M> || cfg.pretrained_high_level;
   Stage1Modules modules;
+  FolderLock from_lock;  // nobody writes the stage-1 run while its modules are read
   if (needs_stage1) {
     if (o.from.empty())
       throw UsageError("method " + o.method +
                        (cfg.pretrained_high_level ? " with --pretrained-high-level" : "") +
                        " reuses stage-1 modules: give the stage-1 run with --from BCDIR");
+    if (std::filesystem::is_directory(o.from))
+      from_lock = FolderLock::shared(o.from, kRunLockFile,
+                                     "--from: an apes process is writing this stage-1 run; wait "
+                                     "for it to end");
     modules = transfer_detail::stage1_modules(o.from, o.env);
   }
-  const std::filesystem::path out(o.out);
+  const std::filesystem::path dir(o.out);
   const io::CheckpointKind state_kind{"apes.stage2-state", 1, o.env};
   const nlohmann::json run_info = {
       {"method", o.method},
@@ -197,28 +261,38 @@ nlohmann::json transfer_on(const TransferOptions& o) {
   // resumed run then replaces its whole state with the saved one.
   methods::Transfer<E, M, D> trainer(cfg, E::transfer_task(o.task),
                                      needs_stage1 ? &modules : nullptr);
+  // The files the method loaded were checked as it loaded them; the rest of the run too.
+  if (needs_stage1) verify_checksums(o.from, "--from");
+  from_lock = FolderLock();
+  Output output = Output::open(dir, RunKind::stage2, o.resume, o.overwrite);
   std::optional<std::uintmax_t> metrics_kept;
+  std::optional<std::vector<std::uint8_t>> metrics_rows;
+  StopMessage stop;
   if (o.resume) {
-    check_same(out, "config.json", io::to_json(cfg));
-    transfer_detail::check_same_run(out, run_info);
-    if (finished(out, "transfer")) return io::read_json(out / "result.json");
-    const io::Checkpoint state = open_state(out, state_kind);
+    check_same(dir, "config.json", io::to_json(cfg));
+    transfer_detail::check_same_run(dir, run_info);
+    if (finished(dir, "transfer")) return io::read_json(dir / "result.json");
+    const io::Checkpoint state = open_state(dir, state_kind);
     try {
       trainer.load_state(state);
       metrics_kept = state.info().at("metrics_bytes").get<std::uintmax_t>();
+      if (state.has(kMetricsEntry)) metrics_rows = state.read_bytes(kMetricsEntry);
     } catch (const std::exception& e) {
       throw UsageError(std::string("--resume: cannot load the training state: ") + e.what());
     }
     std::fprintf(stderr, "stage 2: resuming at env step %lld of %lld from %s\n",
                  static_cast<long long>(trainer.env_steps()), static_cast<long long>(cfg.env_steps),
-                 (out / kStateFolder).string().c_str());
+                 (dir / kStateFolder).string().c_str());
+    stop.set(last_state_note(dir, state.info().dump()));
   } else {
-    start_fresh(out);
-    io::save_config(out / "config.json", cfg);
-    io::write_json(out / "run.json", run_info);
+    start_fresh(output);
+    io::save_config(output.path() / "config.json", cfg);
+    io::write_json(output.path() / "run.json", run_info);
+    stop.set(no_state_yet(output));
   }
 
-  transfer_detail::Metrics metrics(out / "metrics.csv", metrics_kept);
+  transfer_detail::Metrics metrics(output.path() / "metrics.csv", metrics_kept,
+                                   std::move(metrics_rows));
   io::ProgressOptions po;
   po.label = "stage 2 " + o.method;
   po.unit = "env steps";
@@ -235,17 +309,21 @@ nlohmann::json transfer_on(const TransferOptions& o) {
           progress.update(p.env_steps);
         },
         [&] {
-          write_state(out, state_kind, trainer,
+          const auto rows = metrics.sync();  // the rows are on disk before the state counts them
+          write_state(output, state_kind, trainer,
                       {{"env_steps", trainer.env_steps()},
                        {"updates", trainer.updates()},
-                       {"metrics_bytes", metrics.bytes()}});
+                       {"metrics_bytes", metrics.bytes()}},
+                      stop, [&](io::CheckpointWriter& w) { w.add_bytes(kMetricsEntry, rows); });
           if (o.inject_nan > 0 && trainer.env_steps() >= o.inject_nan)
             trainer.critic().online(0).parameters().back()->value(0, 0) = NAN;  // Q_1's bias
         });
   } catch (const Error& e) {
-    throw fault_with_state(e, out);
+    throw fault_with_state(e, output);
   }
   progress.finish();
+  training_done(output, stop);
+  const std::filesystem::path out = output.path();
   const Stage2Result r = trainer.result();
   trainer.save_checkpoint(out / "checkpoint");
 

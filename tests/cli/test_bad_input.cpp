@@ -4,6 +4,8 @@
 // test_cli.cpp and test_transfer_cli.cpp (unknown env, task, method and preset of `apes expert`
 // and `apes transfer`, --set retrace_lambda=2, a --from folder that does not exist or is not a
 // stage-1 run) are not repeated here.
+#include <fcntl.h>
+#include <sys/file.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -24,6 +26,7 @@ using apes::test::quoted;
 
 namespace fs = std::filesystem;
 using apes::test::file_bytes;
+using apes::test::has;
 using apes::test::scratch;
 using apes::test::write_text;
 
@@ -83,6 +86,35 @@ fs::path bc_copy(const std::string& name) {
   return d;
 }
 
+/// Holds DIR/.run.lock as a running apes would, for the lifetime of the object.
+struct HeldLock {
+  int fd;
+  explicit HeldLock(const fs::path& dir, const std::string& holder) {
+    fs::create_directories(dir);
+    fd = open((dir / ".run.lock").c_str(), O_RDWR | O_CREAT, 0644);
+    REQUIRE(fd >= 0);
+    REQUIRE(flock(fd, LOCK_EX | LOCK_NB) == 0);
+    REQUIRE(ftruncate(fd, 0) == 0);
+    REQUIRE(write(fd, holder.data(), holder.size()) == static_cast<ssize_t>(holder.size()));
+  }
+  ~HeldLock() { close(fd); }
+};
+
+/// The entries of `parent` whose names start with `prefix` (a replacement's leftovers).
+std::size_t entries_starting(const fs::path& parent, const std::string& prefix) {
+  std::size_t n = 0;
+  for (const auto& e : fs::directory_iterator(parent))
+    n += e.path().filename().string().rfind(prefix, 0) == 0;
+  return n;
+}
+
+/// Changes one byte in the middle of a file (of a parameter file: inside a weight matrix's data).
+void flip_a_byte(const fs::path& f) {
+  std::string bytes = file_bytes(f);
+  bytes[bytes.size() / 2] ^= 0x5a;
+  write_text(f, bytes);
+}
+
 /// Every file under `dir` with its bytes, to prove a failed command changed nothing.
 std::vector<std::pair<std::string, std::string>> snapshot(const fs::path& dir) {
   std::vector<std::pair<std::string, std::string>> files;
@@ -139,8 +171,12 @@ TEST_CASE("a bad stage-1 config file is exit code 2 naming the file and the key"
   expect_bad("bc --preset smoke --out " + quoted(dir / "out") + " --set latents=0",
              {"\"latents\" is 0", "command line: latents=0"});
   // Bytes that are not UTF-8 in an override's value are shown, not thrown.
+  // (preset, the key this case used before, is the command line's since issue 33.)
+  expect_bad("bc --preset smoke --out " + quoted(dir / "out") + " --set 'high_hidden=\xdb\xdb'",
+             {"\"high_hidden\" must be an array of integers (int64), found a string "
+              "\"\xef\xbf\xbd\xef\xbf\xbd\""});
   expect_bad("bc --preset smoke --out " + quoted(dir / "out") + " --set 'preset=\xdb\xdb'",
-             {"\"preset\" is \"\xef\xbf\xbd\xef\xbf\xbd\", but must be one of"});
+             {"the key \"preset\" is the command line's"});
   CHECK(!fs::exists(dir / "out"));
   fs::remove_all(dir);
 }
@@ -210,9 +246,7 @@ TEST_CASE("a stage-1 run that is damaged, half written or of another env is exit
   SECTION("a corrupt parameter file") {
     const fs::path bc = bc_copy("corrupt");
     const fs::path f = bc / "checkpoint" / "pi_l.params";
-    std::string bytes = file_bytes(f);
-    bytes[bytes.size() / 2] ^= 0x5a;  // inside a weight matrix's data
-    write_text(f, bytes);
+    flip_a_byte(f);
     expect_bad(transfer + quoted(bc.parent_path() / "out") + " --from " + quoted(bc),
                {"data checksum mismatch (the file is corrupt)", f.string()});
   }
@@ -293,5 +327,200 @@ TEST_CASE("bad input leaves the files of an earlier good run untouched") {
              {"\"high_hidden[0]\" is 0"});
   expect_bad("bc --env pendulum --preset smoke --out " + quoted(bc), {"corridor"});
   CHECK(snapshot(bc) == before);
+}
+
+// Issue 33, section 1: the output folder is the user's data.
+
+TEST_CASE("apes bc and apes transfer refuse a folder that holds files apes did not make") {
+  const fs::path dir = work("user-folder");
+  fs::create_directories(dir / "state");
+  write_text(dir / "notes.txt", "my notes");
+  write_text(dir / "state" / "mine.txt", "mine");
+  write_text(dir / "config.json", "{\"my\": \"settings\"}");
+  const auto before = snapshot(dir);
+  expect_bad("bc --preset smoke --out " + quoted(dir),
+             {"holds no apes run", "choose another --out", dir.string()});
+  expect_bad("bc --preset smoke --overwrite --out " + quoted(dir), {"holds no apes run"});
+  expect_bad("transfer --method rec-sac --preset smoke --out " + quoted(dir),
+             {"holds no apes run", dir.string()});
+  CHECK(snapshot(dir) == before);
+  CHECK(!fs::exists(dir / ".run.lock"));
+  // An empty folder is fine.
+  const fs::path empty = work("empty-folder");
+  CHECK(cli("bc --preset smoke --out " + quoted(empty)).code == 0);
+  CHECK(fs::exists(empty / "result.json"));
+  fs::remove_all(dir);
+  fs::remove_all(empty);
+}
+
+TEST_CASE("a finished run is replaced only with --overwrite, after the new run's first state") {
+  const fs::path bc = bc_copy("overwrite");
+  const auto before = snapshot(bc);
+  expect_bad("bc --preset smoke --seed 5 --out " + quoted(bc),
+             {"holds a finished stage-1 run", "--overwrite", bc.string()});
+  expect_bad("bc --preset smoke --seed 5 --resume --overwrite --out " + quoted(bc),
+             {"--resume and --overwrite exclude each other"});
+  CHECK(snapshot(bc) == before);
+  const auto r = cli("bc --preset smoke --seed 5 --overwrite --out " + quoted(bc));
+  INFO(r.out);
+  REQUIRE(r.code == 0);
+  CHECK(apes::test::read_json(bc / "config.json").at("seed") == 5);
+  CHECK(apes::test::read_json(bc / "result.json").at("seed") == 5);
+  // Nothing left beside it: neither the replacement's folder nor the old run's.
+  CHECK(entries_starting(bc.parent_path(), ".bc.") == 0);
+}
+
+TEST_CASE("a stage-1 run is never the output of a stage 2, nor a stage-2 run of a stage 1") {
+  const fs::path bc = bc_copy("kinds");
+  const auto before = snapshot(bc);
+  const std::string transfer = "transfer --method apes --preset smoke --from " + quoted(bc);
+  expect_bad(transfer + " --out " + quoted(bc),
+             {"holds a stage-1 run (apes bc), and apes transfer never writes into it"});
+  expect_bad(transfer + " --overwrite --out " + quoted(bc), {"never writes into it"});
+  expect_bad("transfer --method rec-sac --preset smoke --out " + quoted(bc),
+             {"holds a stage-1 run"});
+  expect_bad(transfer + " --out " + quoted(bc / "checkpoint"),
+             {"is inside " + bc.string(), "holds a stage-1 run"});
+  expect_bad(transfer + " --out " + quoted(bc / "apes"), {"a run never writes into another run"});
+  CHECK(snapshot(bc) == before);
+  const fs::path tr = bc.parent_path() / "tr";
+  REQUIRE(cli(transfer + " --out " + quoted(tr)).code == 0);
+  const auto stage2 = snapshot(tr);
+  expect_bad("bc --preset smoke --overwrite --out " + quoted(tr),
+             {"holds a stage-2 run (apes transfer), and apes bc never writes into it"});
+  CHECK(snapshot(tr) == stage2);
+}
+
+TEST_CASE("a run folder in use by another process is refused naming the holder") {
+  const fs::path bc = bc_copy("locked");
+  {
+    const HeldLock lock(bc, "pid 4242: apes bc, since 2026-12-23 21:00:00");
+    const auto before = snapshot(bc);
+    const std::vector<std::string> holder{"another apes process is using this run folder",
+                                          "pid 4242: apes bc, since 2026-12-23 21:00:00",
+                                          bc.string()};
+    expect_bad("bc --preset smoke --seed 4 --resume --out " + quoted(bc), holder);
+    expect_bad("bc --preset smoke --seed 4 --overwrite --out " + quoted(bc), holder);
+    expect_bad("transfer --method apes --preset smoke --from " + quoted(bc) + " --out " +
+                   quoted(bc.parent_path() / "tr"),
+               {"--from: an apes process is writing this stage-1 run", "pid 4242"});
+    CHECK(!fs::exists(bc.parent_path() / "tr"));
+    // A new folder that another process has just taken.
+    const fs::path fresh = bc.parent_path() / "fresh";
+    const HeldLock other(fresh, "pid 4343: apes bc, since 2026-12-23 21:00:01");
+    expect_bad("bc --preset smoke --out " + quoted(fresh), {"pid 4343: apes bc"});
+    CHECK(snapshot(bc) == before);
+  }
+  // Released, the same folder is usable again.
+  CHECK(cli("bc --preset smoke --seed 4 --resume --out " + quoted(bc)).code == 0);
+}
+
+// Issue 33, section 2.
+
+TEST_CASE("a key that the command line owns cannot be set with --set") {
+  const fs::path dir = work("owned");
+  const std::string out = " --out " + quoted(dir / "out");
+  expect_bad("bc --preset smoke --set preset=paper" + out,
+             {"the key \"preset\" is the command line's: give --preset instead", "preset=paper"});
+  expect_bad("bc --preset smoke --set seed=3" + out, {"give --seed instead"});
+  expect_bad("transfer --method rec-sac --preset smoke --set task=semi-sparse-4" + out,
+             {"give --task instead"});
+  expect_bad("transfer --method apes-h1 --preset smoke --set pretrained_high_level=true" + out,
+             {"give --pretrained-high-level instead"});
+  // Nor relabelled by a config file; "custom" marks values of one's own.
+  const fs::path cfg = dir / "cfg.json";
+  write_text(cfg, "{\"preset\": \"paper\"}");
+  expect_bad("bc --preset smoke --config " + quoted(cfg) + out,
+             {"the config's preset 'paper' is not --preset 'smoke'", cfg.string()});
+  expect_bad("transfer --method rec-sac --preset smoke --config " + quoted(cfg) + out,
+             {"is not --preset 'smoke'"});
+  // A run's whole config.json keeps its own label (every value in it is the run's).
+  const fs::path bc = bad_input_bc_run();
+  CHECK(cli("bc --config " + quoted(bc / "config.json") + " --set episodes=40" + out).code == 0);
+  CHECK(apes::test::read_json(dir / "out" / "config.json").at("preset") == "smoke");
+  fs::remove_all(dir / "out");
+  CHECK(!fs::exists(dir / "out"));
+  fs::remove_all(dir);
+}
+
+TEST_CASE("apes transfer --from checks every file of the stage-1 run, naming the damaged one") {
+  const std::string transfer = "transfer --method apes-h1 --preset smoke --out ";
+  SECTION("a prior that the method does not load") {
+    const fs::path bc = bc_copy("other-prior");
+    const fs::path f = bc / "checkpoint" / "apes-s.params";
+    flip_a_byte(f);
+    expect_bad(transfer + quoted(bc.parent_path() / "out") + " --from " + quoted(bc),
+               {"is damaged", "checksum does not match checksums.json", f.string()});
+    CHECK(!fs::exists(bc.parent_path() / "out"));
+  }
+  SECTION("a file of the run that is missing") {
+    const fs::path bc = bc_copy("no-attention");
+    fs::remove(bc / "attention.json");
+    expect_bad(transfer + quoted(bc.parent_path() / "out") + " --from " + quoted(bc),
+               {"the file is missing", (bc / "attention.json").string()});
+  }
+  SECTION("a file that the run did not write") {
+    const fs::path bc = bc_copy("extra");
+    write_text(bc / "checkpoint" / "other.params", "x");
+    expect_bad(transfer + quoted(bc.parent_path() / "out") + " --from " + quoted(bc),
+               {"does not list", (bc / "checkpoint" / "other.params").string()});
+  }
+}
+
+// Issue 33, section 3.
+
+TEST_CASE("numbers out of range on the command line are refused as in config files") {
+  const fs::path dir = work("numbers");
+  const std::string out = " --out " + quoted(dir / "out");
+  for (const char* seed : {"-1", "99999999999999999999", "1.5", "0x10", "''"}) {
+    INFO(seed);
+    for (const std::string cmd : {"bc --preset smoke", "transfer --method rec-sac --preset smoke",
+                                  "run --preset smoke", "sac --steps 10"}) {
+      const auto r = cli(cmd + " --seed " + seed + out);
+      INFO(cmd << "\n" << r.out);
+      CHECK(r.code == 2);
+      CHECK(has(r.out, "is not a whole number in [0, 18446744073709551615]"));
+    }
+    CHECK(cli(std::string("expert --episodes 3 --seed ") + seed).code == 2);
+  }
+  CHECK(cli("expert --episodes -1").code == 2);
+  CHECK(cli("sac --steps 10 --eval-every -1" + out).code == 2);
+  CHECK(!fs::exists(dir / "out"));
+  // The largest seed is a seed.
+  CHECK(cli("expert --episodes 1 --seed 18446744073709551615").code == 0);
+  fs::remove_all(dir);
+}
+
+TEST_CASE("sizes that cannot be allocated are refused before allocating, naming the key") {
+  const fs::path dir = work("sizes");
+  const std::string out = " --out " + quoted(dir / "out");
+  const fs::path deep = dir / "layers.json";
+  std::string layers = "{\"high_hidden\": [1";
+  for (int i = 1; i < 1000000; ++i) layers += ",1";
+  write_text(deep, layers + "]}");
+  expect_bad("bc --preset smoke --config " + quoted(deep) + out,
+             {"\"high_hidden\" has 1000000 layers, but may have at most 16", deep.string()});
+  expect_bad("bc --preset smoke --set prior_hidden=[65536,65536]" + out,
+             {"\"prior_hidden\" asks for about", "parameters in one network"});
+  expect_bad("transfer --method rec-sac --preset smoke --set critic_hidden=[40000,40000]" + out,
+             {"\"critic_hidden\" asks for about", "parameters"});
+  expect_bad("bc --preset smoke --set batch_episodes=6000 --set low_hidden=[4096,4096]" + out,
+             {"\"low_hidden\" with \"batch_episodes\" 6000", "activations in one update"});
+  CHECK(!fs::exists(dir / "out"));
+  fs::remove_all(dir);
+}
+
+TEST_CASE("a learning rate of 0 is refused, a frozen mask or temperature is warned about") {
+  const fs::path dir = work("rates");
+  const std::string out = " --out " + quoted(dir / "out");
+  expect_bad("bc --preset smoke --set lr=0" + out, {"\"lr\" is 0, but must be > 0"});
+  for (const char* key : {"q_lr", "pi_lr", "tau"})
+    expect_bad(std::string("transfer --method rec-sac --preset smoke --set ") + key + "=0" + out,
+               {std::string("\"") + key + "\" is 0, but must be > 0"});
+  CHECK(!fs::exists(dir / "out"));
+  const auto r = cli("bc --preset smoke --set mask_lr=0" + out);
+  CHECK(r.code == 0);
+  CHECK(has(r.out, "warning: mask_lr is 0: the attention mask never learns"));
+  fs::remove_all(dir);
 }
 #endif

@@ -78,21 +78,32 @@ pid_t spawn_apes(const std::vector<std::string>& args, const fs::path& log) {
   return pid;
 }
 
-/// Runs `apes <args>` and SIGKILLs it `delay` after DIR/state/manifest.json first exists.
-/// Returns true when the kill hit a running process (false: it had finished first).
-bool run_and_kill(const std::vector<std::string>& args, const fs::path& dir,
-                  std::chrono::milliseconds delay) {
-  const pid_t pid = spawn_apes(args, dir.string() + ".log");
+/// Runs `apes <args>` (its output into `log`) and sends it `sig` `delay` after `ready()` first
+/// holds; returns its wait status.
+template <class Ready>
+int run_and_signal(const std::vector<std::string>& args, const fs::path& log, Ready ready,
+                   std::chrono::milliseconds delay, int sig) {
+  const pid_t pid = spawn_apes(args, log);
   int status = 0;
   const auto give_up = std::chrono::steady_clock::now() + std::chrono::minutes(5);
-  while (!fs::exists(dir / "state" / "manifest.json")) {
-    REQUIRE(waitpid(pid, &status, WNOHANG) == 0);  // still running, no state yet
+  while (!ready()) {
+    REQUIRE(waitpid(pid, &status, WNOHANG) == 0);  // still running, not ready yet
     REQUIRE(std::chrono::steady_clock::now() < give_up);
     std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
   std::this_thread::sleep_for(delay);
-  kill(pid, SIGKILL);
+  kill(pid, sig);
   REQUIRE(waitpid(pid, &status, 0) == pid);
+  return status;
+}
+
+/// Runs `apes <args>` and SIGKILLs it `delay` after DIR/state/manifest.json first exists.
+/// Returns true when the kill hit a running process (false: it had finished first).
+bool run_and_kill(const std::vector<std::string>& args, const fs::path& dir,
+                  std::chrono::milliseconds delay) {
+  const int status = run_and_signal(
+      args, dir.string() + ".log", [&] { return fs::exists(dir / "state" / "manifest.json"); },
+      delay, SIGKILL);
   return WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL;
 }
 
@@ -249,7 +260,7 @@ TEST_CASE("resuming a stage-2 run refuses another stage-1 run's modules under th
   CHECK(has(r.out, "is finished"));
 
   // Stage 1 made again into the same folder with another seed: other modules, same path.
-  REQUIRE(cli("bc --preset smoke --seed 4 --out " + quoted(from)).code == 0);
+  REQUIRE(cli("bc --preset smoke --seed 4 --overwrite --out " + quoted(from)).code == 0);
   const std::string stage2_result = file_bytes(tr / "result.json");
   r = cli(transfer + " --resume");
   INFO(r.out);
@@ -321,5 +332,152 @@ TEST_CASE("apes bc gives a bit-identical result.json for a seed and another for 
   CHECK(ra.at("final_nll") != rc.at("final_nll"));
   CHECK(ra.at("priors") != rc.at("priors"));
   for (const auto& d : {a, b, c}) fs::remove_all(d);
+}
+
+// Issue 33: SIGINT and SIGTERM, --overwrite stopped before its first state, metrics.csv rebuilt,
+// --from compared as a folder.
+
+TEST_CASE("SIGINT and SIGTERM stop a run saying where its last good state is and how to resume") {
+  const auto dir = resume_scratch("sigint");
+  const std::string args =
+      "--threads 1 transfer --method rec-sac --preset smoke --seed 2 "
+      "--set env_steps=30000 --set checkpoint_every=1000 --out " +
+      dir.string();
+  const fs::path log = dir.string() + ".log";
+  for (const int sig : {SIGINT, SIGTERM}) {
+    INFO("signal " << sig);
+    fs::remove_all(dir);
+    const int status = run_and_signal(
+        split_args(args), log, [&] { return fs::exists(dir / "state" / "manifest.json"); },
+        std::chrono::milliseconds(50), sig);
+    const std::string out = file_bytes(log);
+    INFO(out);
+    REQUIRE(WIFEXITED(status));
+    CHECK(WEXITSTATUS(status) == 128 + sig);
+    CHECK(has(out, sig == SIGINT ? "apes: interrupted (SIGINT); " : "apes: stopped (SIGTERM); "));
+    CHECK(has(out, "the last good training state is in " + (dir / "state").string() +
+                       " ({\"env_steps\":"));
+    CHECK(has(out, "continue with the same command and --resume"));
+    CHECK(!fs::exists(dir / "result.json"));
+  }
+  const auto r = cli(args + " --resume");
+  INFO(r.out);
+  CHECK(r.code == 0);
+  CHECK(has(r.out, "resuming at env step"));
+  fs::remove_all(dir);
+  fs::remove(log);
+}
+
+TEST_CASE(
+    "a replacement (--overwrite) stopped before its first state leaves the old run unchanged") {
+  const auto dir = resume_scratch("overwrite-stop");
+  REQUIRE(cli("bc --preset smoke --seed 1 --out " + quoted(dir)).code == 0);
+  const std::string config = file_bytes(dir / "config.json"),
+                    result = file_bytes(dir / "result.json");
+  const fs::path log = dir.string() + ".log";
+  // The quick preset with no training state until the end: the replacement is stopped long
+  // before it could replace anything.
+  const auto staging_config = [&] {
+    for (const auto& e : fs::directory_iterator(dir.parent_path()))
+      if (e.path().filename().string().rfind("." + dir.filename().string() + ".new-", 0) == 0)
+        return fs::exists(e.path() / "config.json");
+    return false;
+  };
+  const int status = run_and_signal(
+      split_args("--threads 1 bc --preset quick --seed 5 --set checkpoint_every=0 --overwrite "
+                 "--out " +
+                 dir.string()),
+      log, staging_config, std::chrono::milliseconds(100), SIGTERM);
+  const std::string out = file_bytes(log);
+  INFO(out);
+  REQUIRE(WIFEXITED(status));
+  CHECK(WEXITSTATUS(status) == 128 + SIGTERM);
+  CHECK(has(out, "no training state was written yet; the earlier run in " + dir.string() +
+                     " is unchanged"));
+  CHECK(file_bytes(dir / "config.json") == config);
+  CHECK(file_bytes(dir / "result.json") == result);
+  // The next --overwrite removes the stopped replacement's folder and replaces the run.
+  REQUIRE(cli("bc --preset smoke --seed 6 --overwrite --out " + quoted(dir)).code == 0);
+  CHECK(!staging_config());
+  CHECK(read_json(dir / "config.json").at("seed") == 6);
+  fs::remove_all(dir);
+  fs::remove(log);
+}
+
+TEST_CASE("resuming rebuilds a metrics.csv cut short from the rows its training state holds") {
+  const auto dir = resume_scratch("metrics-short");
+  const std::string args = "transfer --method rec-sac --preset smoke --seed 3 --out " + quoted(dir);
+  REQUIRE(cli(args).code == 0);
+  const std::string metrics = file_bytes(dir / "metrics.csv");
+  REQUIRE(metrics.size() > 200);
+  // A power loss after the last training state: the result is gone, the CSV lost rows.
+  fs::remove(dir / "result.json");
+  apes::test::write_text(dir / "metrics.csv", metrics.substr(0, 100));
+  const auto r = cli(args + " --resume");
+  INFO(r.out);
+  REQUIRE(r.code == 0);
+  // The same rows (the last one, after the last state, written again), no NUL padding.
+  const fs::path original = dir.string() + ".csv";
+  apes::test::write_text(original, metrics);
+  CHECK(metrics_without_seconds(dir / "metrics.csv") == metrics_without_seconds(original));
+  CHECK(file_bytes(dir / "metrics.csv").find('\0') == std::string::npos);
+  fs::remove_all(dir);
+  fs::remove(original);
+}
+
+TEST_CASE("resuming compares --from as a folder, not as text") {
+  const fs::path& from = resume_bc_run();
+  const auto tr = resume_scratch("from-folder");
+  const std::string transfer =
+      "transfer --task sparse-2 --preset smoke --seed 1 --method apes-h1 "
+      "--out " +
+      quoted(tr) + " --from ";
+  REQUIRE(cli(transfer + quoted(from)).code == 0);
+  const fs::path relative = fs::relative(from, fs::current_path());
+  for (const std::string& same :
+       {from.string() + "/", (from.parent_path() / "." / from.filename()).string(),
+        relative.string()}) {
+    const auto r = cli(transfer + quoted(fs::path(same)) + " --resume");
+    INFO(same << "\n" << r.out);
+    CHECK(r.code == 0);
+    CHECK(has(r.out, "is finished"));
+  }
+  // Another folder is still another stage-1 run.
+  const auto other = resume_scratch("from-other");
+  fs::copy(from, other, fs::copy_options::recursive);
+  const auto r = cli(transfer + quoted(other) + " --resume");
+  CHECK(r.code == 2);
+  CHECK(has(r.out, "run.json differs from this command's at key 'from'"));
+  for (const auto& d : {tr, other}) fs::remove_all(d);
+}
+
+TEST_CASE("two processes never write one run folder: the second names the first") {
+  const auto dir = resume_scratch("two-processes");
+  const fs::path log = dir.string() + ".log";
+  const pid_t first = spawn_apes(
+      split_args("bc --preset quick --seed 7 --set checkpoint_every=0 --out " + dir.string()), log);
+  const auto give_up = std::chrono::steady_clock::now() + std::chrono::minutes(2);
+  while (!fs::exists(dir / "config.json")) {
+    int status = 0;
+    REQUIRE(waitpid(first, &status, WNOHANG) == 0);
+    REQUIRE(std::chrono::steady_clock::now() < give_up);
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  const std::string holder = "pid " + std::to_string(first) + ": apes bc, since ";
+  for (const char* how : {"--overwrite", "--resume"}) {
+    const auto r = cli("bc --preset quick --seed 7 --set checkpoint_every=0 " + std::string(how) +
+                       " --out " + quoted(dir));
+    INFO(how << "\n" << r.out);
+    CHECK(r.code == 2);
+    CHECK(has(r.out, "another apes process is using this run folder"));
+    CHECK(has(r.out, holder));
+  }
+  kill(first, SIGTERM);
+  int status = 0;
+  REQUIRE(waitpid(first, &status, 0) == first);
+  CHECK(WIFEXITED(status));
+  CHECK(read_json(dir / "config.json").at("seed") == 7);
+  fs::remove_all(dir);
+  fs::remove(log);
 }
 #endif

@@ -146,6 +146,23 @@ TEST_CASE("apes sweep started again on a finished sweep trains nothing and chang
             "corridor/sparse-2/apes/seed-0 --resume"));
 }
 
+TEST_CASE("apes sweep starts again a run that stopped before its first training state") {
+  const fs::path d = sweep_scratch("restart");
+  fs::copy(reference_sweep(), d, fs::copy_options::recursive);
+  // The RecSAC run as a kill before its first state leaves it: its config and run.json only.
+  const fs::path run = d / "corridor/sparse-2/rec-sac/seed-0";
+  for (const char* f : {"result.json", "metrics.csv", "state", "checkpoint"})
+    fs::remove_all(run / f);
+  const fs::path spec = write_spec(sweep_scratch("restart-spec"), "t", kSpec);
+  const auto r = cli("sweep " + quoted(spec) + " --out " + quoted(d));
+  INFO(r.out);
+  REQUIRE(r.code == 0);
+  CHECK(has(bytes(d / "logs" / "corridor_sparse-2_rec-sac_seed-0.log"), "--overwrite"));
+  CHECK(comparable(run / "result.json") ==
+        comparable(reference_sweep() / "corridor/sparse-2/rec-sac/seed-0" / "result.json"));
+  fs::remove_all(d);
+}
+
 /// Starts `apes sweep ...` with its output into `log`; returns its pid.
 pid_t spawn_sweep(const std::vector<std::string>& args, const fs::path& log) {
   std::vector<std::string> a{APES_CLI, "sweep"};
@@ -292,6 +309,12 @@ TEST_CASE("apes sweep refuses a bad spec with one line and exit code 2, before a
        "retrace_lambda"},
       {"a bad stage-1 override",
        R"({"name": "x", "stage1_set": ["batch=-1"], "groups": [)" + group + "]}", "stage1_set"},
+      {"a key that the command line owns",
+       R"({"name": "x", "stage1_set": ["preset=paper"], "groups": [)" + group + "]}",
+       "stage1_set: the key \"preset\" is the command line's"},
+      {"a network too large to allocate",
+       R"({"name": "x", "groups": [{"env": "corridor", "tasks": ["sparse-2"], "methods": ["apes"], "stage2_set": ["critic_hidden=[60000,60000]"]}]})",
+       "\"critic_hidden\" asks for about"},
       {"a stage-1 group with tasks",
        R"({"name": "x", "groups": [{"env": "corridor", "tasks": ["sparse-2"]}]})",
        "a group without methods asks for stage-1 runs only"},

@@ -122,4 +122,35 @@ TEST_CASE("apes transfer answers bad input with exit code 2 and writes nothing")
   CHECK(r.code == 0);
   std::filesystem::remove_all(dir);
 }
+
+TEST_CASE("apes run refuses a stage 1 of another seed or preset, and --overwrite replaces it") {
+  const auto dir = scratch("run-options");
+  const std::string run = "run --method rec-sac --out '" + dir.string() + "'";
+  REQUIRE(cli(run + " --preset smoke --seed 1").code == 0);
+  const std::string bc_result = apes::test::file_bytes(dir / "bc" / "result.json");
+  auto r = cli(run + " --preset smoke --seed 2");
+  INFO(r.out);
+  CHECK(r.code == 2);
+  CHECK(has(r.out, "the stage-1 run there was made with --seed 1, not --seed 2"));
+  r = cli(run + " --preset quick --seed 1");
+  CHECK(r.code == 2);
+  CHECK(has(r.out, "made with --preset smoke, not --preset quick"));
+  CHECK(apes::test::file_bytes(dir / "bc" / "result.json") == bc_result);
+  // Another stage-2 option on the finished stage 2: the key named, and how to replace it.
+  r = cli(run + " --preset smoke --seed 1 --task semi-sparse-4");
+  INFO(r.out);
+  CHECK(r.code == 2);
+  CHECK(has(r.out, "rec-sac/config.json differs from this command's at key"));
+  CHECK(has(r.out, "apes run: use another --out, or --overwrite to replace the run"));
+  // The same options: both stages reused.
+  r = cli(run + " --preset smoke --seed 1");
+  CHECK(r.code == 0);
+  CHECK(has(r.out, "reusing the finished run"));
+  CHECK(has(r.out, "is finished"));
+  r = cli(run + " --preset smoke --seed 2 --overwrite");
+  CHECK(r.code == 0);
+  CHECK(read_json(dir / "bc" / "config.json").at("seed") == 2);
+  CHECK(read_json(dir / "rec-sac" / "result.json").at("seed") == 2);
+  std::filesystem::remove_all(dir);
+}
 #endif

@@ -9,16 +9,27 @@
 // (The description lives here, not in algo/, because io/ is the last layer.)
 #pragma once
 
+#include <optional>
+#include <string>
 #include <tuple>
 
 #include "apes/algo/stage1_config.hpp"
 #include "apes/io/config.hpp"
+#include "apes/io/size_limits.hpp"
 
 namespace apes::io {
 
 struct Stage1ConfigFile : Stage1Config {
   Stage1ConfigFile() = default;
   explicit Stage1ConfigFile(const Stage1Config& c) : Stage1Config(c) {}
+
+  /// A network whose layers, parameters or activations exceed io/size_limits.hpp's limits.
+  std::optional<std::string> size_problem() const {
+    if (auto p = network_size_problem("high_hidden", high_hidden, batch_episodes)) return p;
+    if (auto p = network_size_problem("low_hidden", low_hidden, batch_episodes)) return p;
+    if (auto p = network_size_problem("prior_hidden", prior_hidden, batch_episodes)) return p;
+    return std::nullopt;
+  }
 
   static auto fields() {
     // Upper bounds far beyond any setting of the paper, so that a typo (an extra zero or two) is
@@ -55,10 +66,13 @@ struct Stage1ConfigFile : Stage1Config {
         field("prior_log_std_max", &C::prior_log_std_max, "own/flat prior log-std upper bound"),
         field("target_action_clip", &C::target_action_clip,
               "|a| clip of expert targets before atanh", in_range(0.5, 0.999999)),
-        field("lr", &C::lr, "Adam learning rate of pi and the priors (paper 3e-4)",
-              in_range(0.0, 1.0)),
-        field("mask_lr", &C::mask_lr, "Adam learning rate of the attention mask",
-              in_range(0.0, 1.0)),
+        field("lr", &C::lr,
+              "Adam learning rate of pi and the priors (paper 3e-4; 0 would train nothing)",
+              positive{}, in_range(0.0, 1.0)),
+        field(
+            "mask_lr", &C::mask_lr,
+            "Adam learning rate of the attention mask (0: the mask stays uniform, with a warning)",
+            in_range(0.0, 1.0)),
         field("mask_delay", &C::mask_delay, "updates before the attention mask starts learning",
               non_negative{}),
         field("beta_z_u", &C::beta_z_u, "weight of KL(pi^H || uniform) (paper 1e-3)",

@@ -7,16 +7,27 @@
 //   apes::io::save_config(out / "config.json", cfg);
 #pragma once
 
+#include <optional>
+#include <string>
 #include <tuple>
 
 #include "apes/algo/stage2_config.hpp"
 #include "apes/io/config.hpp"
+#include "apes/io/size_limits.hpp"
 
 namespace apes::io {
 
 struct Stage2ConfigFile : Stage2Config {
   Stage2ConfigFile() = default;
   explicit Stage2ConfigFile(const Stage2Config& c) : Stage2Config(c) {}
+
+  /// A network whose layers, parameters or activations exceed io/size_limits.hpp's limits.
+  std::optional<std::string> size_problem() const {
+    if (auto p = network_size_problem("high_hidden", high_hidden, batch_episodes)) return p;
+    if (auto p = network_size_problem("low_hidden", low_hidden, batch_episodes)) return p;
+    if (auto p = network_size_problem("critic_hidden", critic_hidden, batch_episodes)) return p;
+    return std::nullopt;
+  }
 
   static auto fields() {
     // Upper bounds far beyond any setting of the paper, so that a typo (an extra zero or two) is
@@ -48,15 +59,21 @@ struct Stage2ConfigFile : Stage2Config {
         field("gamma", &C::gamma, "discount", in_range(0.0, 1.0)),
         field("retrace_lambda", &C::retrace_lambda, "Retrace lambda (paper 0.99)",
               in_range(0.0, 1.0)),
-        field("q_lr", &C::q_lr, "critic learning rate", in_range(0.0, 1.0)),
-        field("pi_lr", &C::pi_lr, "policy learning rate", in_range(0.0, 1.0)),
-        field("tau", &C::tau, "Q update rate (Polyak; paper 6e-4)", in_range(0.0, 1.0)),
+        field("q_lr", &C::q_lr, "critic learning rate (0 would train nothing)", positive{},
+              in_range(0.0, 1.0)),
+        field("pi_lr", &C::pi_lr, "policy learning rate (0 would train nothing)", positive{},
+              in_range(0.0, 1.0)),
+        field("tau", &C::tau, "Q update rate (Polyak; paper 6e-4; 0: the targets never move)",
+              positive{}, in_range(0.0, 1.0)),
         field("beta_0", &C::beta_0, "weight of KL(pi || pi_0)", non_negative{}),
         field("beta_u", &C::beta_u, "weight of KL(pi || uniform)", non_negative{}),
         field("target_entropy_per_dim", &C::target_entropy_per_dim,
               "SAC temperature target per action dimension (softlearning -1)"),
         field("initial_alpha", &C::initial_alpha, "SAC temperature at the start", positive{}),
-        field("alpha_lr", &C::alpha_lr, "SAC temperature learning rate", in_range(0.0, 1.0)),
+        field("alpha_lr", &C::alpha_lr,
+              "SAC temperature learning rate (0: the temperature stays initial_alpha, with a "
+              "warning)",
+              in_range(0.0, 1.0)),
         field("grad_clip", &C::grad_clip, "global gradient-norm clip of pi, 0 = off",
               non_negative{}),
         field("q_grad_clip", &C::q_grad_clip, "global gradient-norm clip of the critics, 0 = off",
