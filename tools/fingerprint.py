@@ -10,8 +10,8 @@ Runs, with the `apes` command given (optionally under a wrapper such as
   stack-bc        stage 1 on Stack (smoke preset, a few updates; only with a Stack build)
   sac-pendulum    SAC on Pendulum, 600 env steps
 and hashes every file each run wrote (SHA-256; JSON files without their wall-clock and path
-fields, metrics.csv without its seconds column, checkpoint manifests skipped: they hash the
-saved state, wall clock included). The hashes cover the results, the learning curves and every
+fields, metrics.csv and its copy in the training state without the seconds column, checkpoint
+manifests, the folder lock and the list of checksums skipped: they hold or hash the wall clock). The hashes cover the results, the learning curves and every
 parameter of the checkpoints.
 
   fingerprint.py --apes BIN --toolchain STR --write FILE   records the hashes
@@ -60,7 +60,9 @@ def normalised(path):
     name = os.path.basename(path)
     if name.endswith(".json"):
         return json.dumps(strip(json.loads(data)), sort_keys=True).encode()
-    if name == "metrics.csv":  # the 4th column is seconds
+    # metrics.csv, and the copy of its rows that a training state keeps (state/metrics_csv.gN.bin):
+    # the 4th column is seconds.
+    if name == "metrics.csv" or (name.startswith("metrics_csv.") and name.endswith(".bin")):
         rows = [r.split(",") for r in data.decode().splitlines()]
         return "\n".join(",".join(r[:3] + r[4:]) for r in rows).encode()
     return data
@@ -72,7 +74,9 @@ def hashes(folder):
         for f in sorted(files):
             if f == "manifest.json" and os.path.basename(root) == "state":
                 continue
-            if f in ("log.txt", ".lock") or f.endswith(".lock"):
+            # The folder's lock and the list of its files' checksums are bookkeeping: the files
+            # themselves are hashed here, and the list's own hash would hold run.json's clock.
+            if f.endswith(".lock") or f == "checksums.json":
                 continue
             p = os.path.join(root, f)
             out[os.path.relpath(p, folder)] = hashlib.sha256(normalised(p)).hexdigest()
