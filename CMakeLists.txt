@@ -47,8 +47,8 @@ endif()
 # --- build settings shared by everything this project compiles itself -------------------------
 add_library(apes_build_flags INTERFACE)
 # The instruction set is part of the numerics: the default x86-64-v3 (AVX2, FMA, BMI2: Intel Core
-# since Haswell, AMD since Excavator) gives the same bits for the same seed on every such CPU, APES_NATIVE the
-# fastest code for this CPU only (docs/reproduce.md, "Same seed, another CPU"). Other
+# since Haswell, AMD since Excavator) gives the same bits for the same seed on every such CPU,
+# APES_NATIVE the fastest code for this CPU only (docs/reproduce.md, "Same seed, another CPU"). Other
 # architectures get the compiler's default.
 if(APES_NATIVE)
   set(apes_isa_flags -march=native)

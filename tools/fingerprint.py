@@ -74,8 +74,8 @@ def hashes(folder):
         for f in sorted(files):
             if f == "manifest.json" and os.path.basename(root) == "state":
                 continue
-            # The folder's lock and the list of its files' checksums are bookkeeping: the files
-            # themselves are hashed here, and the list's own hash would hold run.json's clock.
+            # The folder's lock and stage 1's list of its files' checksums are bookkeeping: the
+            # lock holds a pid and a time, and the list only restates files hashed here.
             if f.endswith(".lock") or f == "checksums.json":
                 continue
             p = os.path.join(root, f)

@@ -215,7 +215,7 @@ class Sac {
         const S e = S(rng.normal());
         const S u = mean + math::exp(ls) * e;
         xa_(i, obs_dim + j) = math::tanh(u);
-        lp += S(-0.5) * e * e - ls - kHalfLog2Pi - dist::detail::log_dtanh(u);
+        lp += S(-0.5) * e * e - ls - math::half_log_2pi<S> - dist::detail::log_dtanh(u);
       }
       logp_next_(i, 0) = lp;
     }
@@ -308,7 +308,6 @@ class Sac {
   const SacUpdateStats& last_stats() const { return last_stats_; }
 
  private:
-  static constexpr S kHalfLog2Pi = S(0.91893853320467274178);
 
   SacConfig config_;
   double target_entropy_ = 0;

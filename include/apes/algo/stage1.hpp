@@ -715,7 +715,7 @@ void Stage1<E, PolicySpec, Methods...>::policy_pass(bool train, Rng& rng) {
   // draw per latent, weighted by pi^H(z|x).
   fill_normal(eps_, n, K * d, rng);
   eps_const_ =
-      (eps_.array().square() * Real(-0.5) - Real(0.5 * math::log(2 * std::numbers::pi))).matrix();
+      (eps_.array().square() * Real(-0.5) - math::half_log_2pi<Real>).matrix();
   const auto ls = dist.clip_log_std(heads.log_std);
   const auto uz = heads.mean + ad::exp(ls) * policy_detail::view(t, eps_);
   const auto log_dtanh =

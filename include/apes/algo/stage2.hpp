@@ -852,11 +852,11 @@ auto Stage2<E, PolicySpec, FlatSpec, M>::act(const data::Episode<E>& ep, bool de
     ActionMap<E>::target(a, config_.action_clip, std::span<Real>(uc));
     if constexpr (flat) {
       Real lp = 0;
-      const Real half_log_2pi = static_cast<Real>(0.5 * math::log(2 * std::numbers::pi));
       for (Index j = 0; j < d; ++j) {
         const Real lsd = dist.clip_log_std((*heads)(0, d + j));
         const Real e = (uc[std::size_t(j)] - (*heads)(0, j)) * math::exp(-lsd);
-        lp += Real(-0.5) * e * e - lsd - half_log_2pi - dist::detail::log_dtanh(uc[std::size_t(j)]);
+        lp += Real(-0.5) * e * e - lsd - math::half_log_2pi<Real> -
+              dist::detail::log_dtanh(uc[std::size_t(j)]);
       }
       *log_mu = lp;
     } else {
@@ -925,7 +925,6 @@ void Stage2<E, PolicySpec, FlatSpec, M>::sample_latent_actions(const Forward& f)
         eps_[zi](i, j) = e;
         uz_[zi](i, j) = mu + math::exp(dist.clip_log_std(ls)) * e;
       }
-    // Eigen's vectorised tanh, as the committed results were computed with.
     az_[zi] = math::tanh(uz_[zi].array()).matrix();
   }
 }

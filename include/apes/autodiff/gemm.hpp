@@ -402,8 +402,8 @@ void gemm_typed(Matrix<S>& c, const MA& a, const MB& b, S alpha, bool accumulate
   } else if (m == 1 || n == 1) {
     vector_product<S, TA, TB>(c, a, b, m, n, k, alpha);
   } else {
-    gemm_dispatch<S, TA, TB>(m, n, k, a.data(), a.outerStride(), b.data(), b.outerStride(), c.data(), c.cols(),
-                             alpha, ws);
+    gemm_dispatch<S, TA, TB>(m, n, k, a.data(), a.outerStride(), b.data(), b.outerStride(),
+                             c.data(), c.cols(), alpha, ws);
   }
 }
 

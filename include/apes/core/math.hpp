@@ -151,36 +151,29 @@ S one_lane(S x, F f) {
 
 }  // namespace detail
 
-// --- scalars ---------------------------------------------------------------------------------
+// --- the functions: one list, three forms ----------------------------------------------------
+//
+// APES_MATH_FUNCTIONS(X) calls X(Name, fn, cost) once per function; from it come the scalar
+// math::fn(S) (one lane of the packet algorithm detail::fn_packet), the Eigen functor NameOp (the
+// packet algorithm on an expression's bulk, the scalar on its tail), math::fn(array) and the
+// functor's traits.
+#define APES_MATH_FUNCTIONS(X) \
+  X(Sqrt, sqrt, 10)            \
+  X(Exp, exp, 20)              \
+  X(Log, log, 20)              \
+  X(Log1p, log1p, 30)          \
+  X(Expm1, expm1, 40)          \
+  X(Tanh, tanh, 30)            \
+  X(Sigmoid, sigmoid, 30)
 
-template <std::floating_point S>
-S sqrt(S x) {
-  return std::sqrt(x);  // IEEE: correctly rounded on every CPU
-}
-template <std::floating_point S>
-S exp(S x) {
-  return detail::one_lane(x, [](const auto& p) { return detail::exp_packet(p); });
-}
-template <std::floating_point S>
-S log(S x) {
-  return detail::one_lane(x, [](const auto& p) { return detail::log_packet(p); });
-}
-template <std::floating_point S>
-S log1p(S x) {
-  return detail::one_lane(x, [](const auto& p) { return detail::log1p_packet(p); });
-}
-template <std::floating_point S>
-S expm1(S x) {
-  return detail::one_lane(x, [](const auto& p) { return detail::expm1_packet(p); });
-}
-template <std::floating_point S>
-S tanh(S x) {
-  return detail::one_lane(x, [](const auto& p) { return detail::tanh_packet(p); });
-}
-template <std::floating_point S>
-S sigmoid(S x) {
-  return detail::one_lane(x, [](const auto& p) { return detail::sigmoid_packet(p); });
-}
+#define APES_MATH_SCALAR(Name, fn, cost)                                                   \
+  template <std::floating_point S>                                                         \
+  S fn(S x) {                                                                              \
+    return detail::one_lane(x, [](const auto& p) { return detail::fn##_packet(p); });      \
+  }
+APES_MATH_FUNCTIONS(APES_MATH_SCALAR)
+#undef APES_MATH_SCALAR
+
 /// atanh(x) = log1p(2x / (1 - x)) / 2.
 template <std::floating_point S>
 S atanh(S x) {
@@ -191,6 +184,10 @@ template <std::floating_point S>
 S softplus(S x) {
   return (x > S(0) ? x : S(0)) + log1p(exp(-(x < S(0) ? -x : x)));
 }
+/// log(2 pi) / 2, the Gaussian log-density's constant.
+template <class S>
+inline constexpr S half_log_2pi = S(0.91893853320467274178);
+
 /// b^n for an integer n >= 0 by repeated squaring: the same multiplications everywhere.
 inline double pow_int(double b, unsigned long long n) {
   double r = 1.0;
@@ -202,74 +199,35 @@ inline double pow_int(double b, unsigned long long n) {
   return r;
 }
 
-// --- Eigen functors: the packet algorithm on the bulk, one lane of it on the tail ------------
-
-#define APES_MATH_FUNCTOR(Name, fn)                                             \
-  struct Name {                                                                 \
-    template <class S>                                                          \
-    S operator()(const S& x) const {                                            \
-      return math::fn(x);                                                       \
-    }                                                                           \
-    template <class P>                                                          \
-    P packetOp(const P& x) const {                                              \
-      return detail::fn##_packet(x);                                            \
-    }                                                                           \
-  };
-APES_MATH_FUNCTOR(SqrtOp, sqrt)
-APES_MATH_FUNCTOR(ExpOp, exp)
-APES_MATH_FUNCTOR(LogOp, log)
-APES_MATH_FUNCTOR(Log1pOp, log1p)
-APES_MATH_FUNCTOR(Expm1Op, expm1)
-APES_MATH_FUNCTOR(TanhOp, tanh)
-APES_MATH_FUNCTOR(SigmoidOp, sigmoid)
-#undef APES_MATH_FUNCTOR
-
-// --- array expressions --------------------------------------------------------------------------
-
-template <class D>
-auto sqrt(const Eigen::ArrayBase<D>& x) {
-  return x.unaryExpr(SqrtOp{});
-}
-template <class D>
-auto exp(const Eigen::ArrayBase<D>& x) {
-  return x.unaryExpr(ExpOp{});
-}
-template <class D>
-auto log(const Eigen::ArrayBase<D>& x) {
-  return x.unaryExpr(LogOp{});
-}
-template <class D>
-auto log1p(const Eigen::ArrayBase<D>& x) {
-  return x.unaryExpr(Log1pOp{});
-}
-template <class D>
-auto expm1(const Eigen::ArrayBase<D>& x) {
-  return x.unaryExpr(Expm1Op{});
-}
-template <class D>
-auto tanh(const Eigen::ArrayBase<D>& x) {
-  return x.unaryExpr(TanhOp{});
-}
-template <class D>
-auto sigmoid(const Eigen::ArrayBase<D>& x) {
-  return x.unaryExpr(SigmoidOp{});
-}
+#define APES_MATH_ARRAY(Name, fn, cost)                 \
+  struct Name##Op {                                     \
+    template <class S>                                  \
+    S operator()(const S& x) const {                    \
+      return math::fn(x);                               \
+    }                                                   \
+    template <class P>                                  \
+    P packetOp(const P& x) const {                      \
+      return detail::fn##_packet(x);                    \
+    }                                                   \
+  };                                                    \
+  template <class D>                                    \
+  auto fn(const Eigen::ArrayBase<D>& x) {               \
+    return x.unaryExpr(Name##Op{});                     \
+  }
+APES_MATH_FUNCTIONS(APES_MATH_ARRAY)
+#undef APES_MATH_ARRAY
 
 }  // namespace apes::math
 
 // Eigen vectorises a custom functor only when its traits say it has a packet form.
 namespace Eigen::internal {
-#define APES_MATH_FUNCTOR_TRAITS(Name, cost)                                              \
-  template <>                                                                            \
-  struct functor_traits<apes::math::Name> {                                              \
-    enum { Cost = cost, PacketAccess = 1 };                                              \
+#define APES_MATH_TRAITS(Name, fn, cost)   \
+  template <>                              \
+  struct functor_traits<apes::math::Name##Op> { \
+    enum { Cost = cost, PacketAccess = 1 };  \
   };
-APES_MATH_FUNCTOR_TRAITS(SqrtOp, 10)
-APES_MATH_FUNCTOR_TRAITS(ExpOp, 20)
-APES_MATH_FUNCTOR_TRAITS(LogOp, 20)
-APES_MATH_FUNCTOR_TRAITS(Log1pOp, 30)
-APES_MATH_FUNCTOR_TRAITS(Expm1Op, 40)
-APES_MATH_FUNCTOR_TRAITS(TanhOp, 30)
-APES_MATH_FUNCTOR_TRAITS(SigmoidOp, 30)
-#undef APES_MATH_FUNCTOR_TRAITS
+APES_MATH_FUNCTIONS(APES_MATH_TRAITS)
+#undef APES_MATH_TRAITS
 }  // namespace Eigen::internal
+
+#undef APES_MATH_FUNCTIONS

@@ -35,12 +35,8 @@ struct TanhSample {
 
 namespace dist::detail {
 template <class S>
-S softplus(S x) {
-  return math::softplus(x);
-}
-template <class S>
 S log_dtanh(S u) {  // log(1 - tanh(u)^2), stable
-  return S(2) * (std::numbers::ln2_v<S> - u - softplus(S(-2) * u));
+  return S(2) * (std::numbers::ln2_v<S> - u - math::softplus(S(-2) * u));
 }
 }  // namespace dist::detail
 
@@ -93,8 +89,8 @@ struct Tanh {
     check_same(mean.rows(), mean.cols(), u.rows(), u.cols(), "u");
     const auto ls = clip_log_std(log_std);
     const auto z = (u - mean) * ad::exp(-ls);
-    const S half_log_2pi = static_cast<S>(0.5 * math::log(2 * std::numbers::pi));
-    return ad::row_sum(ad::square(z) * S(-0.5) - ls) - static_cast<S>(u.cols()) * half_log_2pi;
+    return ad::row_sum(ad::square(z) * S(-0.5) - ls) -
+           static_cast<S>(u.cols()) * math::half_log_2pi<S>;
   }
 
   /// sum_j log|d tanh(u_j)/du_j| per row (n x 1), in the stable form 2 (log 2 - u - softplus(-2u)).
@@ -160,12 +156,11 @@ struct Tanh {
   template <class S>
   S gaussian_log_density_row(const Matrix<S>& mean, const Matrix<S>& log_std, const Matrix<S>& u,
                              Index row) const {
-    const S half_log_2pi = static_cast<S>(0.5 * math::log(2 * std::numbers::pi));
     S sum = 0;
     for (Index j = 0; j < mean.cols(); ++j) {
       const S ls = clip_log_std(log_std(row, j));
       const S z = (u(row, j) - mean(row, j)) * math::exp(-ls);
-      sum += S(-0.5) * z * z - ls - half_log_2pi;
+      sum += S(-0.5) * z * z - ls - math::half_log_2pi<S>;
     }
     return sum;
   }

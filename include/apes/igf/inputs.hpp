@@ -187,7 +187,9 @@ inline constexpr std::size_t input_size_v = Input<G, E>::size;
 /// Entropy of a hard mask in log10 units (Table 4): log10 of the number of dimensions kept.
 template <Igf G, Environment E>
 requires(!Attentive<G>) inline double hard_mask_entropy_log10() {
-  return input_size_v<G, E> == 0 ? 0.0 : math::log(static_cast<double>(input_size_v<G, E>)) / math::log(10.0);
+  return input_size_v<G, E> == 0
+             ? 0.0
+             : math::log(static_cast<double>(input_size_v<G, E>)) / math::log(10.0);
 }
 
 namespace detail {

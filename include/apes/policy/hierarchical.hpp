@@ -51,7 +51,6 @@ template <class S>
 S mixture_log_prob_packed_row(const Tanh& dist, const Matrix<S>& logits, const Matrix<S>& heads,
                               Index row, std::span<const S> u) {
   const Index k = logits.cols(), d = static_cast<Index>(u.size()), w = heads.cols() / 2;
-  const S half_log_2pi = static_cast<S>(0.5 * math::log(2 * std::numbers::pi));
   S lmax = logits(row, 0);
   for (Index z = 1; z < k; ++z) lmax = std::max(lmax, logits(row, z));
   S norm = 0;
@@ -65,7 +64,7 @@ S mixture_log_prob_packed_row(const Tanh& dist, const Matrix<S>& logits, const M
     for (Index j = 0; j < d; ++j) {
       const S ls = dist.clip_log_std(heads(row, w + z * d + j));
       const S e = (u[static_cast<std::size_t>(j)] - heads(row, z * d + j)) * math::exp(-ls);
-      t += S(-0.5) * e * e - ls - half_log_2pi;
+      t += S(-0.5) * e * e - ls - math::half_log_2pi<S>;
     }
     terms[z] = t;
     best = std::max(best, t);
