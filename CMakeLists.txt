@@ -4,23 +4,34 @@ string(REGEX MATCH "[0-9]+\\.[0-9]+\\.[0-9]+" apes_version "${apes_version_line}
 project(apes VERSION ${apes_version} LANGUAGES CXX
         DESCRIPTION "Header-only C++20 toolkit for skill transfer in RL with priors, hierarchy and information asymmetry")
 
-option(APES_BUILD_TESTS "Build the test suite" ${PROJECT_IS_TOP_LEVEL})
-option(APES_BUILD_EXAMPLES "Build the examples and the apes command" ${PROJECT_IS_TOP_LEVEL})
+# The README's "Install" section says what each option needs. With the first three OFF nothing is
+# compiled, and the package needs Eigen and nlohmann_json only (and Bullet with APES_WITH_STACK):
+# Catch2, Google Benchmark, CLI11, OpenMP and MPI are looked for only by an option that needs them.
+option(APES_BUILD_TESTS "Build the test suite (needs Catch2 2)" ${PROJECT_IS_TOP_LEVEL})
+option(APES_BUILD_EXAMPLES "Build the examples and the apes command (needs CLI11)" ${PROJECT_IS_TOP_LEVEL})
 option(APES_BUILD_BENCHMARKS "Build the benchmarks (needs libbenchmark-dev)" ${PROJECT_IS_TOP_LEVEL})
-option(APES_WITH_STACK "Build the Bullet Stack domain (apes::stack)" ON)
+option(APES_WITH_STACK "Build and install the Bullet Stack domain (apes::stack; needs Bullet)" ON)
 option(APES_USE_BLAS "Route Eigen's gemm to OpenBLAS (EIGEN_USE_BLAS)" OFF)
-option(APES_OPENMP "Let Eigen's gemm use both cores through OpenMP" ON)
+option(APES_OPENMP "Let Eigen's gemm use both cores through OpenMP in what this project compiles" ON)
 option(APES_SANITIZE "Build with -fsanitize=address,undefined (scripts/sanitize.sh)" OFF)
 option(APES_FUZZ "Build the libFuzzer targets of fuzz/ (needs clang; scripts/fuzz.sh)" OFF)
 option(APES_WITH_MPI "Let `apes sweep` spread runs over MPI ranks (needs libopenmpi-dev)" OFF)
 option(APES_NATIVE "Compile for this machine's CPU (-march=native): fastest, but its numbers are this CPU kind's only" OFF)
 
-if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
-  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+# A build of apes itself defaults to Release. Added to another project (add_subdirectory,
+# FetchContent), apes leaves that project's build type alone and warns as the installed package
+# does (cmake/apesBuildTypeCheck.cmake).
+if(PROJECT_IS_TOP_LEVEL)
+  if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+    set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+  endif()
+else()
+  include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/apesBuildTypeCheck.cmake)
 endif()
 
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
+include(${CMAKE_CURRENT_SOURCE_DIR}/cmake/apesIsa.cmake)
 
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3 REQUIRED)
@@ -33,6 +44,17 @@ target_include_directories(apes INTERFACE
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_link_libraries(apes INTERFACE Eigen3::Eigen nlohmann_json::nlohmann_json)
+# A project that adds apes with add_subdirectory or FetchContent compiles apes code for the same
+# instruction set as an installed package's consumer (cmake/apesConfig.cmake.in, APES_ISA_FLAGS).
+# This project's own targets take it from apes_build_flags instead (in Release builds).
+if(NOT PROJECT_IS_TOP_LEVEL)
+  apes_isa_flags_for(apes_default_isa_flags "${APES_NATIVE}")
+  set(APES_ISA_FLAGS "${apes_default_isa_flags}" CACHE STRING
+      "Instruction-set flags for C++ code that links apes::apes (empty: the compiler's default)")
+  foreach(flag IN LISTS APES_ISA_FLAGS)
+    target_compile_options(apes INTERFACE $<$<COMPILE_LANG_AND_ID:CXX,GNU,Clang>:${flag}>)
+  endforeach()
+endif()
 
 # --- apes::stack: adds Bullet ---------------------------------------------------------------
 if(APES_WITH_STACK)
@@ -46,17 +68,8 @@ endif()
 
 # --- build settings shared by everything this project compiles itself -------------------------
 add_library(apes_build_flags INTERFACE)
-# The instruction set is part of the numerics: the default x86-64-v3 (AVX2, FMA, BMI2: Intel Core
-# since Haswell, AMD since Excavator) gives the same bits for the same seed on every such CPU,
-# APES_NATIVE the fastest code for this CPU only (docs/reproduce.md, "Same seed, another CPU"). Other
-# architectures get the compiler's default.
-if(APES_NATIVE)
-  set(apes_isa_flags -march=native)
-elseif(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$")
-  set(apes_isa_flags -march=x86-64-v3)
-else()
-  set(apes_isa_flags "")
-endif()
+# The instruction set (cmake/apesIsa.cmake): x86-64-v3 by default, -march=native with APES_NATIVE.
+apes_isa_flags_for(apes_isa_flags "${APES_NATIVE}")
 target_compile_options(apes_build_flags INTERFACE -Wall -Wextra -Wpedantic
   $<$<CONFIG:Release>:${apes_isa_flags}>
   # GCC 12 reports (maybe-)uninitialized variables inside its own AVX-512 intrinsics headers
@@ -64,7 +77,13 @@ target_compile_options(apes_build_flags INTERFACE -Wall -Wextra -Wpedantic
   # 105593, fixed in GCC 13. It says nothing about our code, and it is off for GCC < 13 only.
   $<$<AND:$<CXX_COMPILER_ID:GNU>,$<VERSION_LESS:$<CXX_COMPILER_VERSION>,13>>:-Wno-uninitialized>
   $<$<AND:$<CXX_COMPILER_ID:GNU>,$<VERSION_LESS:$<CXX_COMPILER_VERSION>,13>>:-Wno-maybe-uninitialized>)
-if(APES_OPENMP)
+# Only what this project compiles itself (tests, examples, benchmarks, fuzzers) links these: the
+# installed targets carry neither OpenMP nor BLAS, so a package-only build looks for neither.
+set(apes_compiles_code OFF)
+if(APES_BUILD_TESTS OR APES_BUILD_EXAMPLES OR APES_BUILD_BENCHMARKS OR APES_FUZZ)
+  set(apes_compiles_code ON)
+endif()
+if(APES_OPENMP AND apes_compiles_code)
   find_package(OpenMP REQUIRED)
   target_link_libraries(apes_build_flags INTERFACE OpenMP::OpenMP_CXX)
 endif()
@@ -76,7 +95,7 @@ if(APES_SANITIZE)
   target_compile_options(apes_build_flags INTERFACE ${apes_sanitize_flags} -O1 -g1)
   target_link_options(apes_build_flags INTERFACE ${apes_sanitize_flags})
 endif()
-if(APES_USE_BLAS)
+if(APES_USE_BLAS AND apes_compiles_code)
   find_package(BLAS REQUIRED)
   target_compile_definitions(apes_build_flags INTERFACE EIGEN_USE_BLAS)
   target_link_libraries(apes_build_flags INTERFACE ${BLAS_LIBRARIES})
@@ -117,7 +136,7 @@ endif()
 # to the end of a -j2 build.
 if(APES_BUILD_EXAMPLES)
   add_subdirectory(apps)
-  # `mpirun -n K apes sweep ...` (apps/apes/sweep.cpp): only the sweep touches MPI, and only when
+  # `mpirun -n K apes sweep ...` (apps/apes/sweep/mpi.hpp): only the sweep touches MPI, and only when
   # started by an MPI launcher.
   if(APES_WITH_MPI AND TARGET apes_cli)
     find_package(MPI REQUIRED COMPONENTS CXX)
@@ -152,4 +171,4 @@ configure_package_config_file(cmake/apesConfig.cmake.in ${CMAKE_CURRENT_BINARY_D
 write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/apesConfigVersion.cmake
   COMPATIBILITY SameMinorVersion ARCH_INDEPENDENT)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/apesConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/apesConfigVersion.cmake
-  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/apes)
+  cmake/apesBuildTypeCheck.cmake cmake/apesIsa.cmake DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/apes)

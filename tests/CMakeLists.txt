@@ -103,12 +103,23 @@ foreach(apes_test_target ${apes_test_targets})
   endforeach()
 endforeach()
 
-# The consumer project: install apes into a scratch prefix, then build a separate project against it.
+# The consumer project: install apes into a scratch prefix, then build a separate project against
+# it; from this build tree, and from the source tree configured as a bare checkout's install
+# (tests, examples and benchmarks off; Catch2, benchmark, CLI11, MPI, OpenMP and BLAS not looked
+# for; tests/consumer/run.cmake).
 add_test(NAME "consumer: find_package(apes) from an install builds and runs"
   COMMAND ${CMAKE_COMMAND}
     -DAPES_SOURCE=${PROJECT_SOURCE_DIR} -DAPES_BUILD=${PROJECT_BINARY_DIR}
     -DWORK=${CMAKE_CURRENT_BINARY_DIR}/consumer-work
     -DGENERATOR=${CMAKE_GENERATOR} -DWITH_STACK=${APES_WITH_STACK}
+    -DPROCESSOR=${CMAKE_SYSTEM_PROCESSOR}
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
+add_test(NAME "consumer: a bare checkout's install (tests, examples, benchmarks off) builds and runs, and warns a consumer with no build type"
+  COMMAND ${CMAKE_COMMAND}
+    -DAPES_SOURCE=${PROJECT_SOURCE_DIR} -DFROM_SOURCE=ON
+    -DWORK=${CMAKE_CURRENT_BINARY_DIR}/consumer-bare-work
+    -DGENERATOR=${CMAKE_GENERATOR} -DWITH_STACK=${APES_WITH_STACK}
+    -DPROCESSOR=${CMAKE_SYSTEM_PROCESSOR}
     -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
 
 # tools/report.py and tools/collect.py on a synthetic sweep folder (tests/tools/test_report.py), with

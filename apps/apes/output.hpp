@@ -165,12 +165,18 @@ inline FolderContents inspect_folder(const std::filesystem::path& dir) {
   return c;
 }
 
+/// The local time now, "2026-12-23 21:30:00".
+inline std::string timestamp() {
+  const std::time_t t = std::time(nullptr);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%d %H:%M:%S", std::localtime(&t));
+  return buf;
+}
+
 /// "pid N: apes bc, since 2026-12-23 21:30:00": what a run writes into its lock.
 inline std::string lock_holder(RunKind kind) {
-  const std::time_t t = std::time(nullptr);
-  char when[32];
-  std::strftime(when, sizeof when, "%Y-%m-%d %H:%M:%S", std::localtime(&t));
-  return "pid " + std::to_string(::getpid()) + ": apes " + command_name(kind) + ", since " + when;
+  return "pid " + std::to_string(::getpid()) + ": apes " + command_name(kind) + ", since " +
+         timestamp();
 }
 
 inline FolderLock lock_run_folder(const std::filesystem::path& dir, RunKind kind) {
@@ -341,6 +347,15 @@ class Output {
 // ---------------------------------------------------------------------------------------------
 // SIGINT and SIGTERM: one line saying where the last good state is, then exit 128 + signal.
 
+/// Lets `handler` take SIGINT and SIGTERM (StopMessage's, or apes sweep's flag).
+inline void on_stop_signals(void (*handler)(int)) {
+  struct sigaction sa {};
+  sa.sa_handler = handler;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+}
+
 namespace stop_detail {
 inline char g_text[2][2048];
 inline volatile sig_atomic_t g_current = 0;
@@ -368,13 +383,7 @@ inline void on_signal(int sig) {
 /// good state is (the text is swapped in whole, so a signal never sees half of it).
 class StopMessage {
  public:
-  StopMessage() {
-    struct sigaction sa {};
-    sa.sa_handler = stop_detail::on_signal;
-    sigemptyset(&sa.sa_mask);
-    sigaction(SIGINT, &sa, nullptr);
-    sigaction(SIGTERM, &sa, nullptr);
-  }
+  StopMessage() { on_stop_signals(stop_detail::on_signal); }
   ~StopMessage() {
     signal(SIGINT, SIG_DFL);
     signal(SIGTERM, SIG_DFL);
