@@ -5,8 +5,10 @@
 //
 // Prints the return mean and standard deviation (population, ddof = 0) and the success rate;
 // with --json one object with keys env, task, episodes, seed, return_mean, return_std,
-// success_rate (null for an environment without a success test) and length_mean; with --out DIR
-// the same object is also written to DIR/result.json.
+// success_rate (null for an environment without a success test) and length_mean, and for Stack
+// also outcomes and outcome_rates (episodes by outcome: success, or the cause of the failure,
+// include/apes/stack/failure.hpp); with --out DIR the same object is also written to
+// DIR/result.json. --noise SIGMA sets the Stack expert's action noise (default StackConfig's).
 #include <CLI/CLI.hpp>
 #include <memory>
 #include <string>
@@ -44,8 +46,13 @@ void setup_expert(CLI::App& app, Outcome& outcome) {
       ->capture_default_str();
   cmd->add_flag("--json", opt->json,
                 "Print one JSON object (env, task, episodes, seed, return_mean, return_std, "
-                "success_rate, length_mean) instead of text");
+                "success_rate, length_mean; for stack also outcomes and outcome_rates: episodes "
+                "by success or cause of failure) instead of text");
   cmd->add_option("--out", opt->out, "Also write that JSON object to DIR/result.json");
+  cmd->add_option("--noise", opt->noise,
+                  "stack only: the expert's action noise std per motion dimension (default the "
+                  "environment's, StackConfig::expert_noise)")
+      ->check(CLI::Range(0.0, 10.0));
   cmd->footer(
       "Examples:\n"
       "  apes expert --env corridor --task sparse-2 --episodes 100\n"
@@ -55,10 +62,12 @@ void setup_expert(CLI::App& app, Outcome& outcome) {
       "The corridor expert samples uniformly inside the bin of the optimal move (appendix "
       "C.1);\nthe pendulum expert is an energy-based swing-up with a PD controller near the "
       "top;\nthe stack expert is appendix C.2's six-segment pick-and-place controller with "
-      "Gaussian\naction noise (std 0.07, docs/stack.md).");
+      "Gaussian\naction noise (std 0.1 unless --noise, docs/stack.md); --json's outcomes count "
+      "the stack\nepisodes by success or cause of failure.");
   cmd->callback([opt, &outcome] {
     run("expert", outcome, [&] {
       if (opt->env == kStackName) return evaluate_stack_expert(*opt);
+      if (opt->noise) throw UsageError("--noise applies to --env stack only");
       return with_environment(opt->env, [&](auto& env) { return evaluate_expert(env, *opt); });
     });
   });

@@ -8,7 +8,9 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
+#include <string_view>
 
 #include "apes/core.hpp"
 #include "apes/env.hpp"
@@ -24,6 +26,15 @@ struct ExpertOptions {
   std::uint64_t seed = 0;
   bool json = false;
   std::string out;  // a directory for result.json (the --json object), or "" for none
+  std::optional<double> noise;  // the Stack expert's action noise std (stack only)
+};
+
+/// An environment that names why an episode failed (stack::Stack: failure.hpp): failure_cause()
+/// after an episode ("none" after a success) and the list of names, "none" first.
+template <class E>
+concept HasFailureCauses = requires(const E& e) {
+  { e.failure_cause() } -> std::convertible_to<std::string_view>;
+  E::failure_causes();
 };
 
 /// Runs o.episodes expert episodes from one Rng(o.seed) and prints the statistics (text, or one
@@ -36,9 +47,19 @@ int evaluate_expert(E& env, const ExpertOptions& o) {
     const std::string task = resolve_task<E>(o.task, o.env);
     Rng rng(o.seed);
     ReturnStats stats;
+    nlohmann::json outcomes = nlohmann::json::object();  // episodes by outcome
+    if constexpr (HasFailureCauses<E>) {
+      for (const std::string_view name : E::failure_causes())
+        outcomes[name == "none" ? std::string("success") : std::string(name)] = 0;
+    }
     for (std::size_t i = 0; i < o.episodes; ++i) {
       select_task(env, task, rng);
       stats.add(rollout(env, expert_policy(env), rng));
+      if constexpr (HasFailureCauses<E>) {
+        const std::string_view cause = env.failure_cause();
+        auto& n = outcomes[cause == "none" ? std::string("success") : std::string(cause)];
+        n = n.template get<std::size_t>() + 1;
+      }
     }
     nlohmann::json j;
     j["env"] = o.env;
@@ -53,6 +74,16 @@ int evaluate_expert(E& env, const ExpertOptions& o) {
       j["success_rate"] = nullptr;
     }
     j["length_mean"] = stats.mean_length();
+    if constexpr (HasFailureCauses<E>) {
+      // Every episode once: "success", or the cause of its failure (the first adverse event).
+      j["outcomes"] = outcomes;
+      nlohmann::json rates = nlohmann::json::object();
+      for (const auto& [name, n] : outcomes.items())
+        rates[name] = static_cast<double>(n.template get<std::size_t>()) /
+                      static_cast<double>(o.episodes);
+      j["outcome_rates"] = rates;
+    }
+    if (o.noise) j["expert_noise"] = *o.noise;
     if (!o.out.empty()) {
       const std::filesystem::path dir(o.out);
       std::filesystem::create_directories(dir);
@@ -72,6 +103,12 @@ int evaluate_expert(E& env, const ExpertOptions& o) {
         std::printf("  success rate  n/a (%s has no success test)\n", o.env.c_str());
       }
       std::printf("  length        mean %.2f steps\n", stats.mean_length());
+      if constexpr (HasFailureCauses<E>) {
+        std::printf("  outcomes     ");
+        for (const auto& [name, n] : outcomes.items())
+          std::printf(" %s %zu", name.c_str(), n.template get<std::size_t>());
+        std::printf("\n");
+      }
     }
     return 0;
   }

@@ -10,7 +10,9 @@ namespace apes::cli {
 
 int evaluate_stack_expert(const ExpertOptions& o) {
   check_stack_task_names();
-  stack::Stack env;
+  stack::StackConfig config;
+  if (o.noise) config.expert_noise = *o.noise;
+  stack::Stack env(stack::Stack::source_tasks()[0], config);
   return evaluate_expert(env, o);
 }
 

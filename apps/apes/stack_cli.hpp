@@ -20,6 +20,7 @@ template <>
 inline nlohmann::json env_settings<stack::Stack>() {
   const stack::StackConfig c{};
   return {{"expert_noise", c.expert_noise},
+          {"expert_gain", c.expert_gain},
           {"over_pad_tolerance", c.over_pad_tolerance},
           {"friction", c.friction},
           {"finger_force", c.finger_force},

@@ -44,6 +44,19 @@ TEST_CASE("apes expert --env stack reports the expert's statistics and is reprod
   CHECK(j["success_rate"].get<double>() >= 0.5);
   CHECK(j["length_mean"].get<double>() > 40.0);  // four blocks take at least ~50 steps
   CHECK(j["length_mean"].get<double>() <= 65.0);
+  // Every episode once by outcome: success or the cause of its failure (failure.hpp).
+  std::size_t total = 0;
+  for (const char* k : {"success", "grasp_failed", "dropped", "missed_tube", "off_tower",
+                        "knocked_over", "timed_out"}) {
+    REQUIRE(j["outcomes"].contains(k));
+    total += j["outcomes"][k].get<std::size_t>();
+    CHECK(j["outcome_rates"][k].get<double>() ==
+          Approx(j["outcomes"][k].get<double>() / 2.0));
+  }
+  CHECK(total == 2);
+  CHECK(j["outcomes"].size() == 7);
+  CHECK(j["outcome_rates"]["success"].get<double>() == Approx(j["success_rate"].get<double>()));
+  CHECK_FALSE(j.contains("expert_noise"));  // only with --noise
   // The same seed gives the same episodes; --out DIR also writes the object to result.json.
   const auto dir = scratch("stack-expert-" + std::to_string(getpid()));
   const Run b = cli("expert --env stack --task blocks-4 --episodes 2 --seed 3 --json --out '" +
@@ -59,10 +72,18 @@ TEST_CASE("apes expert --env stack reports the expert's statistics and is reprod
   CHECK(js["task"] == "source-1-3");
   CHECK(js["return_mean"].get<double>() >= 1.0);
   CHECK(js["length_mean"].get<double>() <= 35.0);  // the source horizon
+  // --noise sets the expert's action noise; a noise-free expert stacks both blocks.
+  const Run quiet = cli("expert --env stack --task source-0-1 --episodes 1 --noise 0 --json", "");
+  REQUIRE(quiet.code == 0);
+  const auto jq = nlohmann::json::parse(quiet.out);
+  CHECK(jq["expert_noise"].get<double>() == 0.0);
+  CHECK(jq["outcomes"]["success"] == 1);
+  CHECK(cli("expert --env corridor --noise 0.1").code == 2);  // stack only
   const Run text = cli("expert --env stack --task source --episodes 1");
   CHECK(text.code == 0);
   CHECK(has(text.out, "expert on stack / source"));
   CHECK(has(text.out, "success rate"));
+  CHECK(has(text.out, "outcomes"));
 }
 
 TEST_CASE("a bad stack task name exits with code 2 and lists the valid names") {

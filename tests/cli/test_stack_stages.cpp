@@ -57,8 +57,8 @@ TEST_CASE("apes bc --env stack writes a stage-1 run of depth 5 with every prior"
   CHECK(r.at("expert_return_mean").get<double>() > 1.0);  // the expert stacks the source pairs
   CHECK(r.at("episodes") == 40);
   // The settings that made the demonstrations, so runs made with another expert noise differ.
-  // (0.07: StackConfig's default, docs/stack.md; this test binary does not link Bullet.)
-  CHECK(r.at("env_settings").at("expert_noise").get<double>() == 0.07);
+  // (0.1: StackConfig's default, docs/stack.md; this test binary does not link Bullet.)
+  CHECK(r.at("env_settings").at("expert_noise").get<double>() == 0.1);
   CHECK(r.at("env_settings").at("block_masses").size() == 4);
   CHECK(read_json(stack_stages_bc_run() / "env.json") == r.at("env_settings"));
   const auto cfg = read_json(stack_stages_bc_run() / "config.json");
@@ -122,7 +122,7 @@ TEST_CASE("apes bc --env stack --resume refuses a run made with other environmen
   fs::copy(stack_stages_bc_run(), copy, fs::copy_options::recursive);
   const auto before = file_bytes(copy / "result.json");
   auto env = read_json(copy / "env.json");
-  env["expert_noise"] = 0.1;  // as if the demonstrations had been made with the earlier noise
+  env["expert_noise"] = 0.07;  // as if the demonstrations had been made with the earlier noise
   {
     std::ofstream(copy / "env.json") << env.dump(2) << "\n";
   }

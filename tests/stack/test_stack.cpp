@@ -41,6 +41,16 @@ apes::StepResult<Stack::obs_dim> move_to(Stack& env, const btVector3& target, Re
   return env.step(a);
 }
 
+/// Above block 0 at the carry height, down to 1 cm below its centre with open fingers, then one
+/// step with the gripper command `grip` (-1 closes on the block).
+void grasp_block_0(Stack& env, Real grip) {
+  const btVector3 p0 = apes::stack::block_start(0);
+  const btScalar carry = static_cast<btScalar>(apes::stack::kStartHeight);
+  for (int t = 0; t < 4; ++t) move_to(env, btVector3(p0.x(), p0.y(), carry), 1);
+  for (int t = 0; t < 6; ++t) move_to(env, p0 - btVector3(0, 0, 0.01f), 1);
+  move_to(env, p0 - btVector3(0, 0, 0.01f), grip);
+}
+
 }  // namespace
 
 TEST_CASE("stack task catalogue has six heavier-below pairs and blocks-4") {
@@ -144,9 +154,7 @@ TEST_CASE("stack scripted grasp lifts a block by friction and opening drops it")
   env.reset(rng);
   const btVector3 p0 = apes::stack::block_start(0);
   const btScalar carry = static_cast<btScalar>(apes::stack::kStartHeight);
-  for (int t = 0; t < 4; ++t) move_to(env, btVector3(p0.x(), p0.y(), carry), 1);
-  for (int t = 0; t < 6; ++t) move_to(env, p0 - btVector3(0, 0, 0.01f), 1);
-  move_to(env, p0 - btVector3(0, 0, 0.01f), -1);  // close
+  grasp_block_0(env, -1);  // close
   const auto f = env.scene().fingers();
   CHECK(f[0] == Approx(apes::stack::kBlockHalf).margin(2e-3));  // stopped by the block
   CHECK(f[0] == Approx(f[1]).margin(1e-3));                     // the gear keeps them together
@@ -222,4 +230,81 @@ TEST_CASE("stack noisy expert completes a source task in most seeded episodes") 
     ok += env.success() ? 1 : 0;
   }
   CHECK(ok >= 16);  // measured: 90% over 50 episodes (docs/stack.md)
+}
+
+TEST_CASE("stack failure landing: on a level, off the tower inside the tube, or outside it") {
+  using apes::stack::Failure;
+  using apes::stack::landing;
+  const apes::stack::StackConfig c;
+  const double h = apes::stack::kBlockHalf;
+  CHECK(landing(btVector3(0.01f, -0.01f, static_cast<btScalar>(h)), c) == Failure::none);
+  CHECK(landing(btVector3(0, 0, static_cast<btScalar>(5 * h + 0.01)), c) == Failure::none);
+  // Wedged tilted 2 cm above the pad block's top: inside the tube, on no level.
+  CHECK(landing(btVector3(0, 0.01f, static_cast<btScalar>(3 * h + 0.02)), c) ==
+        Failure::off_tower);
+  // On the rim, beside the tube, off the table.
+  CHECK(landing(btVector3(0, 0.042f, 0.2f + static_cast<btScalar>(h)), c) ==
+        Failure::missed_tube);
+  CHECK(landing(btVector3(0.09f, 0, static_cast<btScalar>(h)), c) == Failure::missed_tube);
+  CHECK(apes::stack::failure_name(Failure::knocked_over) == "knocked_over");
+}
+
+TEST_CASE("stack failure monitor: a block opened away from the tube is dropped") {
+  Stack env(Stack::source_tasks()[0]);
+  Rng rng(1);
+  env.reset(rng);
+  const btVector3 p0 = apes::stack::block_start(0);
+  grasp_block_0(env, -1);  // close on the block
+  for (int t = 0; t < 4; ++t) move_to(env, btVector3(p0.x(), p0.y(), 0.15f), -1);
+  CHECK(env.failure_events().empty());  // carried: nothing adverse yet
+  for (int t = 0; t < 3; ++t) move_to(env, btVector3(p0.x(), p0.y(), 0.15f), 1);  // open there
+  REQUIRE(env.failure_events().size() == 1);
+  const auto& ev = env.failure_events().front();
+  CHECK(ev.kind == apes::stack::Failure::dropped);
+  CHECK(ev.block == 0);
+  CHECK(env.failure() == apes::stack::Failure::dropped);
+  CHECK(env.failure_cause() == "dropped");
+  env.reset(rng);  // a new episode starts with no events
+  CHECK(env.failure_events().empty());
+  CHECK(env.failure() == apes::stack::Failure::timed_out);  // unfinished, nothing adverse
+}
+
+TEST_CASE("stack failure monitor: a stacked block pushed off its level is knocked over") {
+  Stack env(Stack::source_tasks()[0]);  // blocks 0 then 1
+  Rng rng(1);
+  env.reset(rng);
+  place_block(env, 0, btVector3(0, 0, static_cast<btScalar>(apes::stack::kBlockHalf)));
+  for (int t = 0; t < 3; ++t) env.step({0, 0, 0, 1});
+  REQUIRE(env.progress() == 1);
+  CHECK(env.failure_events().empty());
+  place_block(env, 0, btVector3(0.2f, 0, static_cast<btScalar>(apes::stack::kBlockHalf)));
+  env.step({0, 0, 0, 1});
+  REQUIRE_FALSE(env.failure_events().empty());
+  CHECK(env.failure_events().front().kind == apes::stack::Failure::knocked_over);
+  CHECK(env.failure_events().front().block == 0);
+  CHECK(env.failure() == apes::stack::Failure::knocked_over);
+}
+
+TEST_CASE("stack expert at the paper's gain: a fixed-seed sample meets its measured rates") {
+  // Regression on seeds 1000..1029 (apes_stack_measure's): blocks-4 at the default noise
+  // (0.07) and source 0-1 at 0.1. Measured after issue 30 (gain 21, clipped after the noise):
+  // see docs/stack.md, "Failure causes"; thresholds sit a few episodes under those rates.
+  auto successes = [](const Stack::Task& task, double noise, int n) {
+    apes::stack::StackConfig config;
+    config.expert_noise = noise;
+    Stack env(task, config);
+    int ok = 0;
+    for (int e = 0; e < n; ++e) {
+      Rng rng(1000 + static_cast<std::uint64_t>(e));
+      env.reset(rng);
+      bool done = false;
+      while (!done) done = env.step(env.expert_action(rng)).done();
+      ok += env.success() ? 1 : 0;
+      if (!env.success()) CHECK(env.failure() != apes::stack::Failure::none);
+    }
+    return ok;
+  };
+  CHECK(apes::stack::StackConfig{}.expert_gain == 21);
+  CHECK(successes(Stack::transfer_task("blocks-4"), 0.07, 30) >= 26);
+  CHECK(successes(Stack::source_tasks()[0], 0.1, 30) >= 27);
 }

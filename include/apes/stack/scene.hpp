@@ -43,12 +43,17 @@ struct StackConfig {
   double finger_speed = 0.2;      // m/s per finger at a full open/close action
   double tube_inner_half = 0.04;  // m, inner half-width of the tube around the pad
   double tube_height = 0.20;      // m, as tall as the full stack of four blocks
-  // The expert (stack_env.hpp). The paper's noise std 0.2 made the expert fail here (1 cm of
-  // random TCP motion per step); 0.07 is the largest std measured that meets issue 6's success
-  // targets, and 12 mm the release tolerance (docs/stack.md: 10 mm cost too many steps chasing
-  // the noise once the path check kept blocks off the rim).
-  double expert_noise = 0.07;         // std of the Gaussian action noise (motion dims only)
+  // The expert (stack_env.hpp). The paper's noise std 0.2 makes the expert fail here (26% of
+  // blocks-4 with the paper's gain-21 controller; docs/stack.md "Failure causes"); 0.1 is the
+  // largest std measured that meets issue 30's targets (blocks-4 91%, each source task >= 96%;
+  // 0.07 before the gain-21 controller), and 12 mm the release tolerance (docs/stack.md: 10 mm
+  // cost too many steps chasing the noise once the path check kept blocks off the rim).
+  double expert_noise = 0.1;          // std of the Gaussian action noise (motion dims only)
   double over_pad_tolerance = 0.012;  // m: release when the block's xy is this close to the pad
+  // The expert's P gain (appendix C.2: 21) in action units per m of target offset, applied
+  // before the noise and clipped after it; 0 gives the earlier dead-beat controller
+  // clip(offset / 0.05), clipped before the noise (docs/stack.md, "Failure causes").
+  double expert_gain = 21;
 };
 
 inline constexpr int kBlocks = 4;

@@ -31,6 +31,7 @@
 #include "apes/core/rng.hpp"
 #include "apes/core/types.hpp"
 #include "apes/env/concepts.hpp"
+#include "apes/stack/failure.hpp"
 #include "apes/stack/scene.hpp"
 
 namespace apes::stack {
@@ -152,12 +153,15 @@ class Stack {
   StepResult<obs_dim> step(const Action& a) {
     if (done_) throw Error("step after the episode ended; call reset first", "Stack::step");
     scene_->step(a[0], a[1], a[2], a[3]);
+    const ExpertSegment acted = segment_;
     Real reward = 0;
     if (progress_ < task_.length && on_stack(task_.order[progress_], static_cast<int>(progress_))) {
       ++progress_;
       reward = 1;
     }
     ++t_;
+    monitor_.observe(*scene_, task_.order, progress_, t_, static_cast<double>(a[3]),
+                     static_cast<int>(acted));
     update_expert();
     StepResult<obs_dim> r;
     r.observation = observation();
@@ -169,6 +173,13 @@ class Stack {
   }
 
   bool success() const { return progress_ == task_.length; }
+  /// The episode's outcome so far (failure.hpp): none after a success, else the first adverse
+  /// event, or timed_out without one. Meaningful once the episode has ended.
+  Failure failure() const { return success() ? Failure::none : monitor_.cause_of_failure(); }
+  std::string_view failure_cause() const { return failure_name(failure()); }
+  static constexpr auto failure_causes() { return kFailureNames; }
+  /// Every adverse event of the episode so far, also those it recovered from.
+  const std::vector<FailureEvent>& failure_events() const { return monitor_.events(); }
   std::size_t progress() const { return progress_; }
   std::size_t time() const { return t_; }
   Scene& scene() { return *scene_; }
@@ -219,9 +230,8 @@ class Stack {
   // as it clears the rim. Without that check a noisy step dragged the block over the rim, which
   // tipped it in the grasp (it landed tilted, or on the rim), and open fingers caught on a wall.
   // The overlaps fit four blocks into 65 steps (56 without noise). Motion actions are
-  // clip((target - TCP) / 0.05) — the paper's gain of 21 on the displacement, near enough —
-  // plus Gaussian noise (std expert_noise) on the three motion dimensions, clipped to [-1, 1];
-  // the gripper gets no noise.
+  // clip(21 (target - TCP) + noise) — the paper's gain of 21 on the displacement, clipped after
+  // Gaussian noise (std expert_noise) on the three motion dimensions; the gripper gets no noise.
   static constexpr double kCarry = kStartHeight;
   static constexpr double kGripBelow = 0.01;
   // The release needs the TCP at least this far above the tube's top (0.225 m, 1 cm under the
@@ -282,7 +292,16 @@ class Stack {
     }
     Action a{};
     for (int c = 0; c < 3; ++c) {
-      double v = d[static_cast<std::size_t>(c)] / kStep;
+      // The paper's P controller: gain expert_gain (21) on the offset in m, clipped only after
+      // the noise, so that the noise cannot slow an axis far from its target (clipping first
+      // turned a saturated -1 + noise into a mean of -0.92). An axis the path check shortened
+      // keeps the shortened displacement. expert_gain 0: the dead-beat d / 0.05, clipped before
+      // the noise (the expert before issue 30).
+      const double planned = d[static_cast<std::size_t>(c)];
+      const double free = kStep * std::clamp((target[c] - g[c]) / kStep, -1.0, 1.0);
+      double v = planned == free && config_.expert_gain > 0
+                     ? config_.expert_gain * (target[c] - g[c])
+                     : planned / kStep;
       v += config_.expert_noise * rng.normal();
       a[static_cast<std::size_t>(c)] = static_cast<Real>(std::clamp(v, -1.0, 1.0));
     }
@@ -414,6 +433,7 @@ class Stack {
     progress_ = 0;
     done_ = false;
     expert_k_ = 0;
+    monitor_.start();
     enter(ExpertSegment::above);
   }
 
@@ -426,6 +446,7 @@ class Stack {
   std::size_t expert_k_ = 0;  // index in the order of the block the expert works on
   ExpertSegment segment_ = ExpertSegment::above;
   int segment_steps_ = 0;
+  FailureMonitor monitor_;
 };
 
 static_assert(ExpertEnvironment<Stack> && TaskEnvironment<Stack> && HasSuccess<Stack>);
