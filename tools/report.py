@@ -21,6 +21,7 @@ import glob
 import json
 import math
 import os
+import re
 import shlex
 import sys
 
@@ -110,7 +111,12 @@ def load(dirs):
             if not isinstance(r, dict) or "seed" not in r:
                 continue
             if "priors" in r:
-                key, table = r.get("env", "corridor"), stage1
+                # A tagged stage-1 run (bc/<env>@<tag>/seed-S, sweep_spec.hpp's stage1_tag) is
+                # keyed "<env>@<tag>": only untagged runs fill Table 4's env columns.
+                tagged = re.search(r"(?:^|/)bc/[^/@]+@([^/]+)/seed-[0-9]+/result\.json$",
+                                   f.replace(os.sep, "/"))
+                key = r.get("env", "corridor") + ("@" + tagged.group(1) if tagged else "")
+                table = stage1
                 r["_attention"] = os.path.join(os.path.dirname(f), "attention.json")
             elif "method" in r and "task" in r:
                 key, table = (r.get("env", "corridor"), r["task"], variant_of(f, r)), stage2
@@ -342,6 +348,15 @@ def trends(stage2, stage1):
                 f"{h['apes-h1'][0]:.2f}; paper {ph:.2f} vs {qh:.2f}) at a lower distillation loss "
                 f"({kl['apes'][0]:.2f} vs {kl['apes-h1'][0]:.2f}; paper {pk:.2f} vs {qk:.2f})",
                 (h["apes"][0] < h["apes-h1"][0]) == (ph < qh) and kl["apes"][0] < kl["apes-h1"][0]))
+        shares = [x for x in (attention_shares(r) for _, r in sorted(stage1.get(env, {}).items()))
+                  if x]
+        if shares:
+            act = sum(x.get("action", 0.0) for x in shares) / len(shares)
+            out.append(check(
+                f"{env}, the attention figure: APES's mask attends primarily to actions (mask "
+                f"probability on actions {100 * act:.1f}%, mean of {len(shares)} seeds; over half "
+                "needed)",
+                act > 0.5))
     if any(k[0] == "stack" for k in stage2):
         out += stack_trends(stage2)
     if not corridor:
@@ -381,6 +396,41 @@ def table4(stage1):
             cells += [cell(h), f"{ph:.2f}", cell(kl), f"{pk:.2f}"]
         rows.append(f"| {NAMES[p]} | " + " | ".join(cells) + " |")
     return rows, envs
+
+
+def attention_shares(r):
+    """APES's mask probability by input kind and on a_{t-1}: result.json's "attention" (written
+    since issue 29), else the run's attention.json; None when neither is there."""
+    att = r.get("attention")
+    if att:
+        kinds = dict(att["probability_by_kind"])
+        lags = att["probability_by_lag"].get("action", [])
+        kinds["a_{t-1}"] = lags[1] if len(lags) > 1 else 0.0
+        return kinds
+    try:
+        with open(r.get("_attention", "")) as fh:
+            dims = json.load(fh)["dims"]
+    except (OSError, ValueError, KeyError):
+        return None
+    kinds = {}
+    for d in dims:
+        kinds[d["kind"]] = kinds.get(d["kind"], 0.0) + d["probability"]
+    kinds["a_{t-1}"] = sum(d["probability"] for d in dims if d["kind"] == "action" and d["lag"] == 1)
+    return kinds
+
+
+def attention_table(stage1):
+    """What APES attends to: its mask's probability (softmax(l)) by input kind, in %."""
+    kinds = ["action", "a_{t-1}", "observation", "valid", "task"]
+    rows = ["| env | seeds | " + " | ".join(kinds) + " |", "|---|---:|" + "---:|" * len(kinds)]
+    for env in ("corridor", "stack"):
+        shares = [x for x in (attention_shares(r) for _, r in sorted(stage1.get(env, {}).items()))
+                  if x]
+        if not shares:
+            continue
+        cells = [cell(stats([100 * x.get(k, 0.0) for x in shares]), 1) for k in kinds]
+        rows.append(f"| {env} | {len(shares)} | " + " | ".join(cells) + " |")
+    return rows if len(rows) > 2 else []
 
 
 def table5(stage2, tasks):
@@ -576,6 +626,11 @@ def main():
         rows, _ = table4(stage1)
         lines += ["", "## Table 4: mask entropy H(m) (log10) and distillation loss "
                   "KL(pi^H || pi^H_0) at the end of stage 1", ""] + rows
+        att = attention_table(stage1)
+        if att:
+            lines += ["", "## What APES's mask attends to: its probability softmax(l) by input "
+                      "kind, % (mean ± std over seeds; a_{t-1} is the previous action alone)",
+                      ""] + att
     lines += ["", "## Cost per run", ""] + cost_table(stage1, stage2)
     plot_dir = a.plots or os.path.dirname(os.path.abspath(a.out))
     made = plots(stage1, stage2, plot_dir, a.prefix)

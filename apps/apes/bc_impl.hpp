@@ -15,8 +15,10 @@
 #include <iostream>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <numbers>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "apes/algo.hpp"
 #include "apes/core.hpp"
@@ -69,6 +71,41 @@ inline const char* part_name(InputPart p) {
   return "?";
 }
 
+/// What APES's mask attends to (Table 4's question), for result.json: the mask's probability
+/// mass softmax(l) and its share of the applied weights, summed by input kind (observation,
+/// action, valid, task), and the probability by lag for each kind.
+inline nlohmann::json attention_shares(const std::vector<MaskValue>& mask,
+                                       const std::string& form) {
+  nlohmann::json out;
+  out["mask_form"] = form;
+  double weights = 0;
+  for (const MaskValue& m : mask) weights += m.weight;
+  nlohmann::json by_kind = nlohmann::json::object(), weight_by_kind = nlohmann::json::object(),
+                 by_lag = nlohmann::json::object();
+  for (const MaskValue& m : mask) {
+    const std::string kind = part_name(m.dim.part);
+    by_kind[kind] = by_kind.value(kind, 0.0) + m.probability;
+    weight_by_kind[kind] = weight_by_kind.value(kind, 0.0) + m.weight / weights;
+    nlohmann::json& lags = by_lag[kind];
+    if (lags.is_null()) lags = nlohmann::json::array();
+    const auto lag = static_cast<std::size_t>(m.dim.lag);
+    while (lags.size() <= lag) lags.push_back(0.0);
+    lags[lag] = lags[lag].get<double>() + m.probability;
+  }
+  // The entropy of the applied weights normalised to sum 1: H(m) for the rescaled and softmax
+  // forms, but not for the sigmoid form, whose H(m) (over softmax(l)) can reach 0 while most
+  // weights stay near 1 (docs/fidelity.md, section 2).
+  double h = 0;
+  for (const MaskValue& m : mask)
+    if (m.weight > 0) h -= m.weight / weights * math::log(m.weight / weights);
+  out["weight_entropy_log10"] = h / std::numbers::ln10;  // math::log: the same bits on any CPU
+  out["probability_by_kind"] = by_kind;
+  out["weight_share_by_kind"] = weight_by_kind;
+  out["probability_by_lag"] = by_lag;
+  out["lag"] = "index i of probability_by_lag[kind] is the lag: s_{t-i}, a_{t-i}";
+  return out;
+}
+
 /// The run's config: o.env's preset, then --config, --set and --seed (pi^H's depth must be
 /// o.env's).
 inline io::Stage1ConfigFile make_config(const BcOptions& o) {
@@ -114,7 +151,7 @@ int run_bc_on(const BcOptions& o) {
   const nlohmann::json settings = env_settings<E>();
   StopMessage stop;
   if (o.resume) {
-    check_same(dir, "config.json", io::to_json(cfg));
+    check_same_config(dir, cfg);
     if (!settings.is_null()) {
       if (std::filesystem::exists(dir / "env.json"))
         check_same(dir, "env.json", settings);
@@ -190,6 +227,7 @@ int run_bc_on(const BcOptions& o) {
                       {"kl_level", std::string(to_string(p.kl_level))},
                       {"mask_entropy_log10", p.mask_entropy_log10}};
   result["priors"] = priors;
+  result["attention"] = bc_detail::attention_shares(trainer->attention("apes"), cfg.mask_form);
   result["policy_return_mean"] = r.policy_return_mean;
   result["policy_success_rate"] = r.policy_success_rate;
   result["expert_return_mean"] = r.expert_return_mean;
@@ -204,7 +242,9 @@ int run_bc_on(const BcOptions& o) {
   att["method"] = "apes";
   att["igf"] = "attention(h20)";
   att["entropy_log10"] = r.priors.front().mask_entropy_log10;
-  att["value"] = "weight = exp(l_i - max l) (the factor applied), probability = softmax(l)_i";
+  att["mask_form"] = cfg.mask_form;
+  att["value"] = "weight = the factor applied (" + cfg.mask_form +
+                 " form, igf/mask.hpp), probability = softmax(l)_i";
   nlohmann::json dims = nlohmann::json::array();
   for (const MaskValue& m : trainer->attention("apes"))
     dims.push_back({{"kind", bc_detail::part_name(m.dim.part)},
@@ -233,6 +273,10 @@ int run_bc_on(const BcOptions& o) {
             << "): " << r.updates << " updates, " << r.episodes << " episodes, " << r.train_seconds
             << " s\n\n";
   table.print(std::cout);
+  std::printf("\nAPES's mask (%s form) puts its probability on:", cfg.mask_form.c_str());
+  for (const auto& [kind, share] : result["attention"]["probability_by_kind"].items())
+    std::printf(" %s %.1f%%", kind.c_str(), 100 * share.template get<double>());
+  std::printf("\n");
   std::printf("\npolicy return %.3f (success %.3f) | expert %.3f | random %.3f | ratio %.3f\n",
               r.policy_return_mean, r.policy_success_rate, r.expert_return_mean,
               r.random_return_mean,

@@ -58,15 +58,23 @@ inline std::string no_state_yet(const Output& output) {
 }
 
 /// --resume: the saved file `name` in DIR must equal what this command would write; otherwise a
-/// usage error names the first key that differs.
+/// usage error names the first key that differs. `normalise`, when given, rewrites the saved
+/// file first (check_same_config); a file it cannot read is compared as it is.
 inline void check_same(const std::filesystem::path& dir, const std::string& name,
-                       const nlohmann::json& command) {
+                       const nlohmann::json& command,
+                       const std::function<nlohmann::json(const nlohmann::json&)>& normalise = {}) {
   const auto file = dir / name;
   nlohmann::json saved;
   try {
     saved = io::read_json(file);
   } catch (const Error& e) {
     throw UsageError(std::string("--resume: ") + e.what());
+  }
+  if (normalise) {
+    try {
+      saved = normalise(saved);
+    } catch (const Error&) {  // an unknown key or a bad value: reported as a difference below
+    }
   }
   if (saved == command) return;
   std::string key;
@@ -81,6 +89,18 @@ inline void check_same(const std::filesystem::path& dir, const std::string& name
   throw UsageError("--resume: " + file.string() + " differs from this command's at key '" + key +
                    "' (the run has " + value(saved) + ", the command " + value(command) +
                    "); resume with the run's original options");
+}
+
+/// check_same for DIR/config.json of config type C: the saved config is read over C's defaults,
+/// so a key added to C after the run was made (absent from its file) compares as its default,
+/// which is the behaviour the run had (a new key's default keeps the old behaviour).
+template <class C>
+void check_same_config(const std::filesystem::path& dir, const C& cfg) {
+  check_same(dir, "config.json", io::to_json(cfg), [](const nlohmann::json& saved) {
+    C c;
+    io::from_json(saved, c);
+    return io::to_json(c);
+  });
 }
 
 /// --resume of a run directory: true when the run is finished (says so on stderr: nothing to

@@ -269,7 +269,7 @@ nlohmann::json transfer_on(const TransferOptions& o) {
   std::optional<std::vector<std::uint8_t>> metrics_rows;
   StopMessage stop;
   if (o.resume) {
-    check_same(dir, "config.json", io::to_json(cfg));
+    check_same_config(dir, cfg);
     transfer_detail::check_same_run(dir, run_info);
     if (finished(dir, "transfer")) return io::read_json(dir / "result.json");
     const io::Checkpoint state = open_state(dir, state_kind);

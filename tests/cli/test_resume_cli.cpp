@@ -218,6 +218,20 @@ TEST_CASE("resuming refuses a run without a training state or with another confi
   CHECK(has(r.out, "key 'seed'"));
   CHECK(file_bytes(dir / "result.json") == result);
 
+  // A run made before a key existed (mask_form, here taken out of its config.json) counts as
+  // made with the key's default, and with nothing else.
+  {
+    auto saved = read_json(dir / "config.json");
+    REQUIRE(saved.erase("mask_form") == 1);
+    std::ofstream(dir / "config.json") << saved.dump(2);
+  }
+  r = cli(bc + quoted(dir) + " --resume");
+  CHECK(r.code == 0);
+  CHECK(has(r.out, "is finished"));
+  r = cli(bc + quoted(dir) + " --resume --set mask_form=softmax");
+  CHECK(r.code == 2);
+  CHECK(has(r.out, "differs from this command's at key 'mask_form'"));
+
   // A directory with the run's config but no training state; and no run directory at all.
   fs::create_directories(bare);
   fs::copy_file(dir / "config.json", bare / "config.json");

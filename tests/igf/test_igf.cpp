@@ -1,6 +1,8 @@
 #include <array>
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <string>
+#include <utility>
 #include <vector>
 
 #include "apes/autodiff.hpp"
@@ -170,4 +172,42 @@ TEST_CASE("gradients of the masked input and of the mask entropy match central d
   const auto w = mask.weights();
   CHECK(mask.parameter().grad(0, 0) == Approx(w(0, 0)));
   CHECK(mask.parameter().grad(0, 2) == Approx(1.0 - w.sum()));
+}
+
+TEST_CASE("the softmax and sigmoid mask forms apply softmax(l) and sigmoid(l), H over softmax(l)") {
+  CHECK(igf::mask_form("softmax") == igf::MaskForm::Softmax);
+  CHECK(std::string(igf::to_string(igf::mask_form("sigmoid"))) == "sigmoid");
+  CHECK_THROWS_AS(igf::mask_form("hard"), apes::Error);
+  const apes::Matrix<double> l = (apes::Matrix<double>(1, 4) << 0.5, 3.0, -2.0, 1.0).finished();
+  apes::Matrix<double> softmax = l.array().exp().matrix();
+  softmax /= softmax.sum();
+  const apes::Matrix<double> sigmoid = (1.0 / (1.0 + (-l.array()).exp())).matrix();
+  apes::Matrix<double> x = apes::Matrix<double>::Random(5, 4);
+  for (auto [form, expected] : {std::pair{igf::MaskForm::Softmax, softmax},
+                                std::pair{igf::MaskForm::Sigmoid, sigmoid}}) {
+    igf::Mask<double> mask(4, "m", form);
+    CHECK(mask.form() == form);
+    // uniform at the initialisation: 1/dim (softmax) or 1/2 (sigmoid) on every dimension
+    CHECK(mask.weights()(0, 2) == Approx(form == igf::MaskForm::Softmax ? 0.25 : 0.5));
+    mask.parameter().value = l;
+    CHECK((mask.weights() - expected).cwiseAbs().maxCoeff() < 1e-12);
+    CHECK((mask.probabilities() - softmax).cwiseAbs().maxCoeff() < 1e-12);
+    apes::ad::Tape<double> tape;
+    const auto y = mask.apply(tape, tape.constant(x));
+    apes::Matrix<double> z = x;
+    mask.apply_inplace(z);
+    CHECK((y.value() - z).cwiseAbs().maxCoeff() < 1e-12);
+    CHECK((z - x * expected.asDiagonal()).cwiseAbs().maxCoeff() < 1e-12);
+    CHECK(mask.entropy(tape).value()(0, 0) == Approx(mask.entropy_nats()));
+    // gradients through the form
+    apes::Matrix<double> c = apes::Matrix<double>::Random(5, 4);
+    auto& p = mask.parameter();
+    const double err = apes::ad::gradcheck(
+        [&](apes::ad::Tape<double>& t) {
+          return apes::ad::sum(mask.apply(t, t.constant(x)) * t.constant(c)) +
+                 mask.entropy(t) * 0.7;
+        },
+        {apes::ad::GradcheckInput{&p.value, &p.grad}});
+    CHECK(err < 1e-6);
+  }
 }

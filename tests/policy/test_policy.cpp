@@ -179,6 +179,32 @@ TEST_CASE("an attentive high level applies its mask and passes gradients to it")
   CHECK(err < 1e-5);
 }
 
+TEST_CASE("a module with scaled inputs equals its raw twin on inputs scaled by the layout") {
+  using G = igf::Attention<igf::History<2>>;
+  using Net = apes::HighLevelNet<HighLevel<Categorical<3>, G>, E, double>;
+  // CorridorMaze states its observations' bound (the corridor length); actions are in [0, 1].
+  const auto scale = igf::input_scale<G, E>();
+  const auto layout = igf::Input<G, E>::layout();
+  for (std::size_t i = 0; i < scale.size(); ++i)
+    CHECK(scale[i] == (layout[i].part == apes::InputPart::observation
+                           ? apes::Real(1) / apes::Real(E::length)
+                           : apes::Real(1)));
+  apes::ModuleConfig scaled_config = small();
+  scaled_config.scale_inputs = true;
+  apes::Rng rng(5), rng2(5);
+  Net scaled(scaled_config, rng, "prior"), raw(small(), rng2, "prior");
+  scaled.mask().parameter().value = random_input(1, Net::input_size, rng);
+  raw.mask().parameter().value = scaled.mask().parameter().value;
+  const M x = random_input(5, Net::input_size, rng);
+  M pre = x;
+  for (apes::Index j = 0; j < x.cols(); ++j) pre.col(j) *= scale[static_cast<std::size_t>(j)];
+  Net::Workspace ws, raw_ws;
+  const M tape_free = scaled.forward(x, ws);
+  CHECK((tape_free - raw.forward(pre, raw_ws)).cwiseAbs().maxCoeff() < 1e-12);
+  apes::ad::Tape<double> tape;
+  CHECK((scaled.forward(tape, x).value() - tape_free).cwiseAbs().maxCoeff() < 1e-12);
+}
+
 TEST_CASE("an input-free high level is a learnt distribution over latents") {
   using Net = apes::HighLevelNet<HighLevel<Categorical<4>, igf::None>, E, double>;
   apes::Rng rng(1);

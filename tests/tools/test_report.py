@@ -221,6 +221,31 @@ class ReportTest(unittest.TestCase):
         self.assertEqual(verdict("APES attends to less than APES-H1"), "- **does not hold**")
         self.assertEqual(verdict("Table 5 on sparse-2"), "- **holds**")
 
+    def test_what_the_mask_attends_to_is_summed_by_kind_from_either_file(self):
+        with open(ATTENTION) as f:
+            dims = json.load(f)["dims"]
+        action = 100 * sum(d["probability"] for d in dims if d["kind"] == "action")
+        text, _ = self.report(self.sweep)  # from attention.json: the same file in every seed
+        heading = "## What APES's mask attends to"
+        cells = self.row(text, heading, "corridor")
+        self.assertEqual(cells[0], "3")
+        self.assertEqual(cells[1], f"{action:.1f} ± 0.0 (3)")
+        self.assertIn("attends primarily to actions", text)
+        # result.json's own "attention" wins over attention.json: seed 0 on actions alone.
+        path = os.path.join(self.sweep, "bc", "corridor", "seed-0", "result.json")
+        with open(path) as f:
+            r = json.load(f)
+        r["attention"] = {"probability_by_kind": {"action": 1.0, "observation": 0.0},
+                          "probability_by_lag": {"action": [0.0, 0.75, 0.25]}}
+        write(path, r)
+        text, _ = self.report(self.sweep)
+        mean = (100 + 2 * action) / 3
+        self.assertTrue(self.row(text, heading, "corridor")[1].startswith(f"{mean:.1f} ± "))
+        lines = [l for l in text.splitlines() if "attends primarily to actions" in l]
+        self.assertEqual(len(lines), 1)
+        self.assertEqual(lines[0].split(":", 1)[0],
+                         "- **holds**" if mean > 50 else "- **does not hold**")
+
     def test_a_trend_over_unequal_seed_counts_says_so(self):
         def line(text, start):
             return [l for l in text.splitlines() if start in l][0]

@@ -248,6 +248,7 @@ class Stage1 {
                       bool prior_low = false) const {
     ModuleConfig m;
     m.hidden.assign(hidden.begin(), hidden.end());
+    m.mask_form = igf::mask_form(config_.mask_form);
     if (policy_low) m.tanh = Tanh{config_.low_log_std_min, config_.low_log_std_max};
     if (prior_low) m.tanh = Tanh{config_.prior_log_std_min, config_.prior_log_std_max};
     return m;
@@ -259,9 +260,10 @@ class Stage1 {
 
   template <class Sl>
   void init_slot(Sl& slot, Rng& init) {
-    slot.net =
-        typename Sl::Net(module(config_.prior_hidden), module(config_.prior_hidden, false, true),
-                         init, std::string(Sl::Method::name));
+    ModuleConfig high = module(config_.prior_hidden);
+    ModuleConfig low = module(config_.prior_hidden, false, true);
+    high.scale_inputs = low.scale_inputs = config_.prior_input_scale == "layout";
+    slot.net = typename Sl::Net(high, low, init, std::string(Sl::Method::name));
     slot.opt = adam(config_.lr);
     slot.mask_opt = adam(config_.mask_lr);
   }

@@ -46,6 +46,13 @@ struct Stage1Config {
   double prior_log_std_min = -20;  // own low levels and flat priors: softlearning's [-20, 2]
   double prior_log_std_max = 2;
   double target_action_clip = 0.999;  // |a| clip before atanh of the expert target
+  // The attention mask's form (igf/mask.hpp): "rescaled" x * exp(l - max l) (ours, deviation),
+  // "softmax" x * softmax(l) (the paper's literal m (.) x) or "sigmoid" x * sigmoid(l).
+  std::string mask_form = "rescaled";
+  // Every prior's input before its gate: "none" (the raw values) or "layout" (each dimension
+  // divided by the largest value the environment states for it, igf::input_scale; not in the
+  // paper). The policy always sees the raw values.
+  std::string prior_input_scale = "none";
 
   // --- optimisation (table "Behavioural Cloning Setup") ---------------------------------------
   double lr = 3e-4;             // pi and every prior network (paper 3e-4)
@@ -80,6 +87,10 @@ struct Stage1Config {
              "(Stack)";
     if (warmup_episodes < 1 || warmup_episodes > episodes)
       return "warmup_episodes must lie in [1, episodes]";
+    if (mask_form != "rescaled" && mask_form != "softmax" && mask_form != "sigmoid")
+      return "mask_form must be rescaled, softmax or sigmoid";
+    if (prior_input_scale != "none" && prior_input_scale != "layout")
+      return "prior_input_scale must be none or layout";
     if (!(low_log_std_min < low_log_std_max))
       return "low_log_std_min must be below low_log_std_max";
     if (!(prior_log_std_min < prior_log_std_max))
@@ -91,6 +102,9 @@ struct Stage1Config {
   std::optional<std::string> validate(std::string_view env) const {
     if (auto problem = validate()) return problem;
     const std::int64_t depth = env == "stack" ? 5 : 24;
+    if (env == "stack" && prior_input_scale == "layout")
+      return "prior_input_scale layout needs the environment's observation bounds, which stack "
+             "does not state";
     if (high_depth != depth)
       return "high_depth is compile-time on " + std::string(env) + " (igf::Full<" +
              std::to_string(depth) + ">) and must be " + std::to_string(depth);

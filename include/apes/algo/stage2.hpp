@@ -89,6 +89,8 @@ struct Stage1Modules {
   std::vector<std::int64_t> prior_hidden = {512, 512};
   double low_log_std_min = -20, low_log_std_max = -3;
   double prior_log_std_min = -20, prior_log_std_max = 2;
+  igf::MaskForm mask_form = igf::MaskForm::Rescaled;  // the attentive prior's mask
+  bool scale_prior_inputs = false;                     // prior_input_scale "layout"
 
   /// The modules of a stage-1 run with configuration `c` whose checkpoint is in `dir`.
   static Stage1Modules of(const Stage1Config& c, std::filesystem::path dir) {
@@ -101,6 +103,8 @@ struct Stage1Modules {
     m.low_log_std_max = c.low_log_std_max;
     m.prior_log_std_min = c.prior_log_std_min;
     m.prior_log_std_max = c.prior_log_std_max;
+    m.mask_form = igf::mask_form(c.mask_form);
+    m.scale_prior_inputs = c.prior_input_scale == "layout";
     return m;
   }
 };
@@ -634,10 +638,12 @@ Stage2<E, PolicySpec, FlatSpec, M>::Stage2(const Stage2Config& config, const typ
       nn::load_parameters(stage1->checkpoint / "pi_l.params", pi_.low().all_parameters());
   }
   if constexpr (has_prior) {
-    prior_ = PriorType(
-        module(stage1->prior_hidden),
-        module(stage1->prior_hidden, stage1->prior_log_std_min, stage1->prior_log_std_max), init,
-        std::string(M::name));
+    ModuleConfig prior_high = module(stage1->prior_hidden);
+    ModuleConfig prior_low =
+        module(stage1->prior_hidden, stage1->prior_log_std_min, stage1->prior_log_std_max);
+    prior_high.mask_form = prior_low.mask_form = stage1->mask_form;
+    prior_high.scale_inputs = prior_low.scale_inputs = stage1->scale_prior_inputs;
+    prior_ = PriorType(prior_high, prior_low, init, std::string(M::name));
     nn::load_parameters(stage1->checkpoint / (std::string(M::name) + ".params"),
                         prior_.all_parameters());
   }

@@ -79,6 +79,13 @@ class CorridorMaze {
   static constexpr Action action_high{1};
   // s is the agent's own position: all of it is proprioceptive (the task id is separate).
   static constexpr std::array<bool, obs_dim> proprioceptive = all_proprioceptive<obs_dim>();
+  /// The largest value of each observation dimension (the depth L at a corridor's end), for a
+  /// per-dimension input scale before the attention mask (igf::input_scale).
+  static constexpr Observation observation_scale = [] {
+    Observation o{};
+    o.fill(static_cast<Real>(L));
+    return o;
+  }();
 
   // --- tasks --------------------------------------------------------------------------------
   using Task = CorridorTask<C>;

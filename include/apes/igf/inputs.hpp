@@ -22,6 +22,7 @@
 // false for Full and Attention<Full>.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstddef>
@@ -222,6 +223,33 @@ std::string name() {
                             B::depth, ")");
     }
   }
+}
+
+/// An environment that states the largest |s_i| each observation dimension takes
+/// (`static constexpr Observation observation_scale`), for igf::input_scale.
+template <class E>
+concept ScaledObservations = Environment<E> && requires {
+  { E::observation_scale } -> std::convertible_to<typename E::Observation>;
+};
+
+/// A fixed per-dimension factor that brings G's input on E to the same scale, from the layout
+/// alone (no data): 1 / observation_scale[c] for s_c, 1 / max(|low_c|, |high_c|) of the action
+/// box for a_c, 1 for validity flags and task features. An option before the mask (what the mask
+/// sees: docs/fidelity.md); needs E to state its observation scale.
+template <Igf G, ScaledObservations E>
+std::array<Real, input_size_v<G, E>> input_scale() {
+  std::array<Real, input_size_v<G, E>> out{};
+  const auto dims = Input<G, E>::layout();
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    const InputDim& d = dims[i];
+    Real bound = 1;
+    if (d.part == InputPart::observation) bound = E::observation_scale[d.component];
+    if (d.part == InputPart::action)
+      bound = std::max(std::abs(E::action_low[d.component]), std::abs(E::action_high[d.component]));
+    if (!(bound > 0)) throw Error("igf::input_scale: a dimension's scale is not positive", name<G>());
+    out[i] = Real(1) / bound;
+  }
+  return out;
 }
 
 }  // namespace apes::igf

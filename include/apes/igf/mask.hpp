@@ -1,16 +1,22 @@
 // igf::Mask: APES's learnt soft attention over an input's flattened dimensions (section 4, eq. 3).
 //
-// Parameterisation (the lead's decision; DESIGN.md "Calibration" found that scaling the input as
-// dim * softmax(l) (.) x let one dimension reach a scale of 113):
+// The mask has logits l (one per dimension) and a form (MaskForm), which turns them into the
+// weights that multiply the input, IGF(x)_i = x_i * w_i, every w_i in [0, 1] ("m in [0, 1]^dim"):
 //
-//     m = softmax(l),   IGF(x)_i = x_i * m_i / max_j m_j = x_i * exp(l_i - max_j l_j)
+//   rescaled (default; the lead's decision, docs/deviations.md):
+//            w = softmax(l) / max softmax(l) = exp(l_i - max_j l_j)
+//            the uniform mask (l = 0, the initialisation) is the identity and no dimension is ever
+//            amplified (DESIGN.md "Calibration": scaling by dim * softmax(l) let one dimension
+//            reach a scale of 113). The maximum is exact: it is piecewise linear, so its
+//            gradient is the argmax column's (we subtract that column).
+//   softmax  the paper's literal reading, m = softmax(l) and IGF(x) = m (.) x: the weights sum to
+//            1, so the uniform mask scales every input by 1/dim;
+//   sigmoid  a reading the text also allows, w = sigmoid(l) (each weight on its own; 1/2 at the
+//            initialisation), with H(m) still taken over softmax(l).
 //
-// so every mask value lies in [0, 1] ("m in [0, 1]^dim"), the uniform mask (l = 0, the
-// initialisation) is the identity, and no dimension is ever amplified. The maximum is exact: it is
-// piecewise linear, so its gradient is the argmax column's (we subtract that column).
-// The entropy H(m) = H(softmax(l)) enters the prior's loss with weight alpha_m (paper 0.1,
-// eq. 3: minimising -L_IGF = H(m) encourages sparse masks). The loss uses nats; Table 4 reports
-// log10 units (entropy_log10()).
+// In every form the entropy H(m) = H(softmax(l)) enters the prior's loss with weight alpha_m
+// (paper 0.1, eq. 3: minimising -L_IGF = H(m) encourages sparse masks), and probabilities() is
+// softmax(l). The loss uses nats; Table 4 reports log10 units (entropy_log10()).
 //
 // The logits are one nn::Parameter (1 x dim) so the mask has its own optimiser and learning rate
 // (DESIGN.md: at the networks' 3e-4 the mask barely moves).
@@ -19,6 +25,7 @@
 #include <cmath>
 #include <numbers>
 #include <string>
+#include <string_view>
 
 #include "apes/autodiff.hpp"
 #include "apes/core/error.hpp"
@@ -28,17 +35,38 @@
 
 namespace apes::igf {
 
+/// How a mask's logits become the weights on its input (see above).
+enum class MaskForm { Rescaled, Softmax, Sigmoid };
+
+inline constexpr const char* to_string(MaskForm f) {
+  switch (f) {
+    case MaskForm::Rescaled: return "rescaled";
+    case MaskForm::Softmax: return "softmax";
+    case MaskForm::Sigmoid: return "sigmoid";
+  }
+  return "?";
+}
+/// The form named `name` ("rescaled", "softmax" or "sigmoid"); throws apes::Error otherwise.
+inline MaskForm mask_form(std::string_view name) {
+  for (MaskForm f : {MaskForm::Rescaled, MaskForm::Softmax, MaskForm::Sigmoid})
+    if (name == to_string(f)) return f;
+  throw Error("unknown mask form '" + std::string(name) + "'; forms: rescaled, softmax, sigmoid",
+              "igf::Mask");
+}
+
 template <class S>
 class Mask {
  public:
   Mask() = default;
-  /// A uniform mask (the identity) over `dim` dimensions; its parameter is `name.logits`.
-  explicit Mask(Index dim, const std::string& name = "mask")
-      : logits_(name + ".logits", Matrix<S>::Zero(1, dim)) {
+  /// A uniform mask over `dim` dimensions (the identity in the rescaled form); its parameter is
+  /// `name.logits`.
+  explicit Mask(Index dim, const std::string& name = "mask", MaskForm form = MaskForm::Rescaled)
+      : logits_(name + ".logits", Matrix<S>::Zero(1, dim)), form_(form) {
     check(dim > 0, "igf::Mask needs at least one dimension");
   }
 
   Index dim() const { return logits_.cols(); }
+  MaskForm form() const { return form_; }
   nn::Parameter<S>& parameter() { return logits_; }
   const nn::Parameter<S>& parameter() const { return logits_; }
   nn::ParameterList<S> parameters() { return {&logits_}; }
@@ -46,9 +74,14 @@ class Mask {
 
   // --- on the tape ----------------------------------------------------------------------------
 
-  /// The weights exp(l - max l) as a 1 x dim Var.
+  /// The weights (1 x dim Var): exp(l - max l), softmax(l) or sigmoid(l) by the form.
   ad::Var<S> weights(ad::Tape<S>& tape) {
     const ad::Var<S> l = logits_.on(tape);
+    switch (form_) {
+      case MaskForm::Softmax: return ad::softmax_rows(l);
+      case MaskForm::Sigmoid: return ad::sigmoid(l);
+      case MaskForm::Rescaled: break;
+    }
     return ad::exp(l - ad::slice_cols(l, argmax(), 1));
   }
   /// x (.) weights, row by row (x is n x dim).
@@ -67,19 +100,27 @@ class Mask {
 
   // --- tape-free ------------------------------------------------------------------------------
 
-  /// exp(l - max l), 1 x dim: the factor applied to each input dimension.
+  /// The weights, 1 x dim: the factor applied to each input dimension.
   Matrix<S> weights() const {
-    return math::exp(logits_.value.array() - logits_.value.maxCoeff()).matrix();
+    if (form_ == MaskForm::Sigmoid) return math::sigmoid(logits_.value.array()).matrix();
+    const Matrix<S> w = rescaled();
+    if (form_ == MaskForm::Softmax) return w / w.sum();
+    return w;
   }
   /// softmax(l), 1 x dim: the mask as a distribution (its entropy is H(m)).
   Matrix<S> probabilities() const {
-    const Matrix<S> w = weights();
+    const Matrix<S> w = rescaled();
     return w / w.sum();
   }
-  /// Multiplies each row of x by the weights in place (no allocation).
+  /// Multiplies each row of x by the weights in place (allocation-free in the rescaled form).
   template <class Derived>
   void apply_inplace(Eigen::MatrixBase<Derived>& x) const {
     if (x.cols() != dim()) throw Error("igf::Mask: the input has the wrong width", logits_.name);
+    if (form_ != MaskForm::Rescaled) {
+      const Matrix<S> w = weights();
+      for (Index j = 0; j < dim(); ++j) x.col(j) *= w(0, j);
+      return;
+    }
     const S m = logits_.value.maxCoeff();
     for (Index j = 0; j < dim(); ++j) x.col(j) *= math::exp(logits_.value(0, j) - m);
   }
@@ -97,6 +138,10 @@ class Mask {
   double entropy_log10() const { return entropy_nats() / std::numbers::ln10; }
 
  private:
+  /// exp(l - max l), 1 x dim.
+  Matrix<S> rescaled() const {
+    return math::exp(logits_.value.array() - logits_.value.maxCoeff()).matrix();
+  }
   Index argmax() const {
     Index j = 0;
     logits_.value.row(0).maxCoeff(&j);
@@ -104,6 +149,7 @@ class Mask {
   }
 
   nn::Parameter<S> logits_;
+  MaskForm form_ = MaskForm::Rescaled;
 };
 
 }  // namespace apes::igf

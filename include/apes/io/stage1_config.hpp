@@ -66,6 +66,14 @@ struct Stage1ConfigFile : Stage1Config {
         field("prior_log_std_max", &C::prior_log_std_max, "own/flat prior log-std upper bound"),
         field("target_action_clip", &C::target_action_clip,
               "|a| clip of expert targets before atanh", in_range(0.5, 0.999999)),
+        field("mask_form", &C::mask_form,
+              "the attention mask's form: rescaled x*exp(l-max l) (ours), softmax x*softmax(l) "
+              "(the paper's m*x), sigmoid x*sigmoid(l)",
+              one_of{"rescaled", "softmax", "sigmoid"}),
+        field("prior_input_scale", &C::prior_input_scale,
+              "every prior's input: none (raw) or layout (each dimension divided by the "
+              "environment's stated bound)",
+              one_of{"none", "layout"}),
         field("lr", &C::lr,
               "Adam learning rate of pi and the priors (paper 3e-4; 0 would train nothing)",
               positive{}, in_range(0.0, 1.0)),

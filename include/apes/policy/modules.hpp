@@ -36,6 +36,10 @@ struct ModuleConfig {
   std::vector<Index> hidden = {512, 512};  // appendix D: (512, 512), relu
   nn::Init init = nn::Init::GlorotUniform;
   Tanh tanh{};  // log-std bounds of an action distribution (ignored by high levels)
+  igf::MaskForm mask_form = igf::MaskForm::Rescaled;  // an attentive IGF's mask (igf/mask.hpp)
+  // Multiply the input by igf::input_scale<G, E>() before the mask (the environment must state
+  // its observation scale); off: the raw values.
+  bool scale_inputs = false;
 };
 
 namespace policy_detail {
@@ -54,29 +58,37 @@ class Gate {
   static constexpr bool attentive = igf::Attentive<G>;
 
   Gate() = default;
-  explicit Gate(const std::string& name) {
-    if constexpr (attentive) mask_ = igf::Mask<S>(size, name + ".mask");
+  Gate(const std::string& name, const ModuleConfig& config) {
+    if constexpr (attentive) mask_ = igf::Mask<S>(size, name + ".mask", config.mask_form);
+    if (config.scale_inputs) {
+      if constexpr (size > 0 && igf::ScaledObservations<E>) {
+        const auto scale = igf::input_scale<G, E>();
+        scale_.resize(1, size);
+        for (Index j = 0; j < size; ++j) scale_(0, j) = static_cast<S>(scale[j]);
+      } else if constexpr (size > 0) {
+        throw Error("scale_inputs needs the environment to state its observation_scale", name);
+      }
+    }
   }
 
   ad::Var<S> forward(ad::Tape<S>& tape, const Matrix<S>& x, const std::string& who) {
     check_width(x, who);
-    const ad::Var<S> in = view(tape, x);
+    ad::Var<S> in = view(tape, x);
+    if (scale_.size() > 0) in = in * view(tape, scale_);
     if constexpr (attentive) {
       return mask_.apply(tape, in);
     } else {
       return in;
     }
   }
-  /// Tape-free: x itself, or x under the mask copied into `buffer`.
+  /// Tape-free: x itself, or x scaled and under the mask, copied into `buffer`.
   const Matrix<S>& forward(const Matrix<S>& x, Matrix<S>& buffer, const std::string& who) const {
     check_width(x, who);
-    if constexpr (attentive) {
-      buffer = x;
-      mask_.apply_inplace(buffer);
-      return buffer;
-    } else {
-      return x;
-    }
+    if (!attentive && scale_.size() == 0) return x;
+    buffer = x;
+    if (scale_.size() > 0) buffer.array().rowwise() *= scale_.row(0).array();
+    if constexpr (attentive) mask_.apply_inplace(buffer);
+    return buffer;
   }
 
   igf::Mask<S>& mask() requires attentive { return mask_; }
@@ -103,6 +115,7 @@ class Gate {
   }
   struct Empty {};
   [[no_unique_address]] std::conditional_t<attentive, igf::Mask<S>, Empty> mask_{};
+  Matrix<S> scale_;  // 1 x size, or empty (no scaling)
 };
 
 inline nn::MlpConfig mlp_config(Index in, Index out, const ModuleConfig& c) {
@@ -136,7 +149,7 @@ class HighLevelNet {
 
   HighLevelNet() = default;
   HighLevelNet(const ModuleConfig& config, Rng& rng, const std::string& name)
-      : name_(name), gate_(name) {
+      : name_(name), gate_(name, config) {
     if constexpr (input_free) {
       logits_ = nn::Parameter<S>(name + ".logits", Matrix<S>::Zero(1, latents));
     } else {
@@ -215,7 +228,7 @@ class LowLevelNet {
   LowLevelNet(const ModuleConfig& config, Rng& rng, const std::string& name)
       : name_(name),
         tanh_(config.tanh),
-        gate_(name),
+        gate_(name, config),
         mlp_(policy_detail::mlp_config(input_size, 2 * width, config), rng, name) {
     tanh_.validate();
   }
@@ -262,7 +275,7 @@ class FlatNet {
   FlatNet(const ModuleConfig& config, Rng& rng, const std::string& name)
       : name_(name),
         tanh_(config.tanh),
-        gate_(name),
+        gate_(name, config),
         mlp_(policy_detail::mlp_config(input_size, 2 * action_dim, config), rng, name) {
     tanh_.validate();
   }
