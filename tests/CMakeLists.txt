@@ -127,6 +127,8 @@ add_test(NAME "consumer: a bare checkout's install (tests, examples, benchmarks 
 if(EXISTS /usr/bin/python3)
   add_test(NAME "tools: report.py and collect.py on a synthetic sweep"
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/test_report.py)
+  add_test(NAME "tools: paper_protocol.py picks alpha_m and the stage-1 seed by the declared rule"
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/test_paper_protocol.py)
 endif()
 
 # The numerical fingerprint (tools/fingerprint.py): short runs of both stages on CorridorMaze, stage 1

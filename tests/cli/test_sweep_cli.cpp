@@ -318,6 +318,24 @@ TEST_CASE("apes sweep refuses a bad spec with one line and exit code 2, before a
       {"a stage-1 group with tasks",
        R"({"name": "x", "groups": [{"env": "corridor", "tasks": ["sparse-2"]}]})",
        "a group without methods asks for stage-1 runs only"},
+      {"a group's stage-1 settings without a stage-1 tag",
+       R"({"name": "x", "groups": [{"env": "corridor", "stage1_set": ["alpha_m=1"]}]})",
+       "groups[0].stage1_set: a group's own stage-1 settings need a stage1_tag"},
+      {"one stage-1 tag with two settings",
+       R"({"name": "x", "groups": [{"env": "corridor", "stage1_tag": "a", "stage1_set": ["alpha_m=1"]}, {"env": "corridor", "stage1_tag": "a", "stage1_set": ["alpha_m=0.01"]}]})",
+       "two groups give the stage-1 runs of bc/corridor@a/seed-0 other stage1_set overrides"},
+      {"a bad stage-1 override of a tagged group",
+       R"({"name": "x", "groups": [{"env": "corridor", "stage1_tag": "a", "stage1_set": ["alpha_mm=1"]}]})",
+       "alpha_mm"},
+      {"a stage-1 tag that is a path",
+       R"({"name": "x", "groups": [{"env": "corridor", "stage1_tag": "../a"}]})",
+       "stage1_tag: '../a' is not a plain name"},
+      {"from_seed in a stage-1 group",
+       R"({"name": "x", "groups": [{"env": "corridor", "from_seed": 1}]})",
+       "groups[0].from_seed: a group without methods makes no transfers"},
+      {"a negative from_seed",
+       R"({"name": "x", "groups": [{"env": "corridor", "tasks": ["sparse-2"], "methods": ["apes"], "from_seed": -2}]})",
+       "from_seed"},
   };
   for (const auto& c : cases) {
     INFO(c.what);
@@ -334,6 +352,37 @@ TEST_CASE("apes sweep refuses a bad spec with one line and exit code 2, before a
   CHECK(missing.code == 2);
   CHECK(has(missing.out, "none.json"));
   CHECK(!fs::exists(out));
+  fs::remove_all(dir);
+}
+
+TEST_CASE("a sweep with tagged stage-1 settings transfers every seed from the seed it names") {
+  // The paper's protocol (docs/fidelity.md, section 5): stage 1 at other settings in its own
+  // folders, then every stage-2 seed from one stage-1 run.
+  const fs::path dir = sweep_scratch("protocol");
+  const fs::path spec = write_spec(dir.string() + "-spec", "p", R"({
+    "name": "p", "preset": "smoke", "seeds": [0, 1],
+    "groups": [
+      {"env": "corridor", "stage1_tag": "alpha-1", "stage1_set": ["alpha_m=1"]},
+      {"env": "corridor", "tasks": ["sparse-2"], "methods": ["apes", "rec-sac"], "tag": "one",
+       "stage1_tag": "alpha-1", "stage1_set": ["alpha_m=1"], "from_seed": 1}
+    ]})");
+  const auto r = cli("sweep " + quoted(spec) + " --out " + quoted(dir) + " --jobs 2");
+  INFO(r.out);
+  REQUIRE(r.code == 0);
+  for (const char* s : {"0", "1"}) {
+    const fs::path bc = dir / "bc" / "corridor@alpha-1" / (std::string("seed-") + s);
+    CHECK(read_json(bc / "config.json")["alpha_m"] == 1.0);
+    CHECK(read_json(bc / "result.json")["seed"] == std::stoi(s));
+    // both seeds' APES runs transfer from seed 1's stage-1 run, with their own stage-2 seed
+    const fs::path apes = dir / "corridor/sparse-2/apes@one" / (std::string("seed-") + s);
+    CHECK(read_json(apes / "run.json")["from"] == "bc/corridor@alpha-1/seed-1");
+    CHECK(read_json(apes / "result.json")["seed"] == std::stoi(s));
+    CHECK(read_json(dir / "corridor/sparse-2/rec-sac@one" / (std::string("seed-") + s) /
+                    "run.json")["from"] == "");
+  }
+  CHECK(!fs::exists(dir / "bc" / "corridor"));  // no untagged stage-1 run was asked for
+  const auto index = read_json(dir / "sweep-p.json");
+  CHECK(index["runs"][0]["stage1_tag"] == "alpha-1");
   fs::remove_all(dir);
 }
 

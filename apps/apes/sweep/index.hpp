@@ -74,6 +74,7 @@ inline void write_index(const fs::path& dir, const io::SweepSpec& spec,
                      {"seed", p.seed},
                      {"status", status_name(r.status)},
                      {"log", log_name(p.id)}};
+    if (p.stage == PlannedRun::Stage::one && !p.tag.empty()) j["stage1_tag"] = p.tag;
     if (p.stage == PlannedRun::Stage::two) {
       j["task"] = p.task;
       j["method"] = p.method;

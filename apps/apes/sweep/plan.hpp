@@ -55,11 +55,12 @@ inline void check_overrides(const io::SweepSpec& spec, const std::vector<Planned
   const auto fail = [&](const std::string& what, const Error& e) {
     throw InputError(what + ": " + e.what(), where);
   };
-  std::map<std::string, bool> stage1_checked, stage2_checked;  // per env; per group, task, prior
+  // per env and stage-1 tag; per group, task, prior
+  std::map<std::string, bool> stage1_checked, stage2_checked;
   for (const auto& r : runs) {
     if (r.stage == PlannedRun::Stage::one) {
-      if (stage1_checked[r.env]) continue;
-      stage1_checked[r.env] = true;
+      if (stage1_checked[r.env + "@" + r.tag]) continue;
+      stage1_checked[r.env + "@" + r.tag] = true;
       try {
         io::Stage1ConfigFile cfg(stage1_preset(spec.preset, r.env));
         refuse_owned_keys(r.overrides, kStage1OwnedKeys, "stage1_set");

@@ -19,6 +19,7 @@
 // output directory is that identity:
 //
 //   bc/<env>/seed-<S>                                  stage 1
+//   bc/<env>@<stage1_tag>/seed-<S>                     stage 1 of a group's own stage1_set
 //   <env>/<task>/<method>[@<tag>][+pretrained]/seed-<S>  stage 2
 //
 // Two groups that name the same run, a name repeated inside a list, an unknown env, task or
@@ -28,6 +29,7 @@
 #include <algorithm>
 #include <cstdint>
 #include <filesystem>
+#include <limits>
 #include <map>
 #include <optional>
 #include <string>
@@ -50,6 +52,12 @@ struct SweepGroup {
   std::vector<std::string> stage2_set;  // `apes transfer --set` overrides of this group's runs
   bool pretrained_high_level = false;   // Table 5: pi^H starts from stage 1's
   std::string tag;  // a variant's name (part of the run folder), e.g. "qlr-1e-4"
+  // Stage-1 runs of other settings: `stage1_set` (after the spec's) in bc/<env>@<stage1_tag>/.
+  std::string stage1_tag;
+  std::vector<std::string> stage1_set;
+  // Every stage-2 run of the group transfers from this seed's stage-1 run (the paper's protocol:
+  // the best stage-1 seed, tools/paper_protocol.py); -1: each seed from its own.
+  std::int64_t from_seed = -1;
 
   static auto fields() {
     using G = SweepGroup;
@@ -63,7 +71,14 @@ struct SweepGroup {
               "stage-2 overrides key=value, as `apes transfer --set` (keep the same for one tag)"),
         field("pretrained_high_level", &G::pretrained_high_level,
               "start pi^H from the stage-1 run's pi^H (Table 5, covariate shift)"),
-        field("tag", &G::tag, "variant name added to the run folders ([a-z0-9._-], may be empty)")};
+        field("tag", &G::tag, "variant name added to the run folders ([a-z0-9._-], may be empty)"),
+        field("stage1_tag", &G::stage1_tag,
+              "the group's stage-1 runs are bc/<env>@<stage1_tag>/seed-S (needed with stage1_set)"),
+        field("stage1_set", &G::stage1_set,
+              "stage-1 overrides key=value of the group's stage-1 runs, after the spec's"),
+        field("from_seed", &G::from_seed,
+              "every stage-2 run transfers from this seed's stage-1 run (-1: from its own seed)",
+              in_range(std::int64_t{-1}, std::numeric_limits<std::int64_t>::max()))};
   }
 };
 
@@ -179,16 +194,28 @@ inline std::vector<PlannedRun> expand(const SweepSpec& spec, const SweepCatalog&
   detail::no_repeats(spec.seeds, "seeds", where);
   std::vector<PlannedRun> stage1, stage2;
   std::map<std::string, std::size_t> stage2_ids;  // id -> group
-  const auto add_stage1 = [&](const std::string& env, std::uint64_t seed) {
-    const std::string id = cat("bc/", env, "/seed-", std::to_string(seed));
+  const auto add_stage1 = [&](const SweepGroup& group, std::uint64_t seed) {
+    const std::string id =
+        cat("bc/", group.env, group.stage1_tag.empty() ? "" : "@", group.stage1_tag, "/seed-",
+            std::to_string(seed));
+    std::vector<std::string> overrides = spec.stage1_set;
+    overrides.insert(overrides.end(), group.stage1_set.begin(), group.stage1_set.end());
     for (const auto& r : stage1)
-      if (r.id == id) return id;
+      if (r.id == id) {
+        if (r.overrides != overrides)
+          throw InputError(cat("two groups give the stage-1 runs of ", id,
+                               " other stage1_set overrides (give one of them another "
+                               "stage1_tag)"),
+                           where);
+        return id;
+      }
     PlannedRun r;
     r.stage = PlannedRun::Stage::one;
     r.id = id;
-    r.env = env;
+    r.env = group.env;
+    r.tag = group.stage1_tag;
     r.seed = seed;
-    r.overrides = spec.stage1_set;
+    r.overrides = std::move(overrides);
     stage1.push_back(std::move(r));
     return id;
   };
@@ -205,6 +232,14 @@ inline std::vector<PlannedRun> expand(const SweepSpec& spec, const SweepCatalog&
       throw InputError(cat(key, ".tag: '", group.tag,
                            "' is not a plain name (1 to 64 of a-z, 0-9, '.', '_', '-')"),
                        where);
+    if (!group.stage1_tag.empty() && !detail::plain_name(group.stage1_tag))
+      throw InputError(cat(key, ".stage1_tag: '", group.stage1_tag,
+                           "' is not a plain name (1 to 64 of a-z, 0-9, '.', '_', '-')"),
+                       where);
+    if (!group.stage1_set.empty() && group.stage1_tag.empty())
+      throw InputError(cat(key, ".stage1_set: a group's own stage-1 settings need a stage1_tag (the "
+                           "runs' folders bc/<env>@<stage1_tag>/, apart from the spec's)"),
+                       where);
     const std::vector<std::uint64_t>& seeds = group.seeds.empty() ? spec.seeds : group.seeds;
     detail::no_repeats(group.seeds, key + ".seeds", where);
     detail::no_repeats(group.tasks, key + ".tasks", where);
@@ -216,7 +251,10 @@ inline std::vector<PlannedRun> expand(const SweepSpec& spec, const SweepCatalog&
                              ": a group without methods asks for stage-1 runs only; give it "
                              "no tasks, stage2_set, pretrained_high_level or tag"),
                          where);
-      for (const auto s : seeds) add_stage1(group.env, s);
+      if (group.from_seed >= 0)
+        throw InputError(cat(key, ".from_seed: a group without methods makes no transfers"),
+                         where);
+      for (const auto s : seeds) add_stage1(group, s);
       continue;
     }
     if (group.tasks.empty())
@@ -267,13 +305,16 @@ inline std::vector<PlannedRun> expand(const SweepSpec& spec, const SweepCatalog&
                 cat(key, " repeats the run ", r.id, " of groups[", std::to_string(it->second),
                     "] (give one of them another tag or other seeds)"),
                 where);
-          if (method.needs_stage1 || group.pretrained_high_level) r.from = add_stage1(r.env, s);
+          if (method.needs_stage1 || group.pretrained_high_level)
+            r.from = add_stage1(group, group.from_seed >= 0
+                                           ? static_cast<std::uint64_t>(group.from_seed)
+                                           : s);
           stage2.push_back(std::move(r));
         }
       }
   }
   std::stable_sort(stage1.begin(), stage1.end(), [](const auto& a, const auto& b) {
-    return std::tie(a.env, a.seed) < std::tie(b.env, b.seed);
+    return std::tie(a.env, a.tag, a.seed) < std::tie(b.env, b.tag, b.seed);
   });
   // Seed-major: every method of the first seed before the second seed's, so that an unfinished
   // sweep has whole seeds of every method to compare.
