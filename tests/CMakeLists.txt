@@ -114,7 +114,7 @@ add_test(NAME "consumer: find_package(apes) from an install builds and runs"
     -DGENERATOR=${CMAKE_GENERATOR} -DWITH_STACK=${APES_WITH_STACK}
     -DPROCESSOR=${CMAKE_SYSTEM_PROCESSOR}
     -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
-add_test(NAME "consumer: a bare checkout's install (tests, examples, benchmarks off) builds and runs, and warns a consumer with no build type"
+add_test(NAME "consumer: a bare checkout's install (tests, examples, benchmarks off) builds and runs, with both stages on an environment of its own, and warns a consumer with no build type"
   COMMAND ${CMAKE_COMMAND}
     -DAPES_SOURCE=${PROJECT_SOURCE_DIR} -DFROM_SOURCE=ON
     -DWORK=${CMAKE_CURRENT_BINARY_DIR}/consumer-bare-work

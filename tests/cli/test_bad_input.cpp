@@ -196,7 +196,10 @@ TEST_CASE("a bad stage-2 config file is exit code 2 naming the file and the key"
       {"{\"retrace_lambda\": -0.1}", {"\"retrace_lambda\" is -0.1, but must be in [0, 1]", where}},
       {"{\"batch_episodes\": -1}", {"\"batch_episodes\" is -1", where}},
       {"{\"task\": \"semi-sparse-4\"}", {"task 'semi-sparse-4' is not --task 'sparse-2'", where}},
-      {"{\"task\": \"sparse-3\"}", {"\"task\" is \"sparse-3\"", where}},
+      // any task name is a valid config value (an environment of your own names its tasks);
+      // the command's --task is the environment's and must agree
+      {"{\"task\": \"sparse-3\"}", {"task 'sparse-3' is not --task 'sparse-2'", where}},
+      {"{\"task\": \"\"}", {"\"task\" is \"\"", where}},
       {"{\"q_lrr\": 1e-4}", {"unknown key \"q_lrr\"; did you mean \"q_lr\"?", where}},
       {"[1, 2]", {"the config\" must be an object, found an array", where}},
       {"{\"eval_deterministic\": 1}", {"must be a boolean, found an integer 1", where}},

@@ -9,3 +9,12 @@ if(APES_WITH_STACK)
   add_executable(consumer_stack stack_main.cpp)
   target_link_libraries(consumer_stack PRIVATE apes::stack)
 endif()
+# The example of both stages on an environment of the user's own (examples/own_env_both_stages.cpp,
+# examples/reach.hpp), built from the installed package alone (run.cmake turns it on for the bare
+# checkout's install).
+option(CONSUMER_OWN_ENV "Build examples/own_env_both_stages.cpp against the package" OFF)
+if(CONSUMER_OWN_ENV)
+  add_executable(own_env_both_stages ${CMAKE_CURRENT_SOURCE_DIR}/../../examples/own_env_both_stages.cpp)
+  target_include_directories(own_env_both_stages PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/../../examples)
+  target_link_libraries(own_env_both_stages PRIVATE apes::apes)
+endif()

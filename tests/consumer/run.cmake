@@ -5,7 +5,8 @@
 # as the README gives it: configures APES_SOURCE into WORK/apes with tests, examples and benchmarks
 # off, where looking for Catch2, Google Benchmark, CLI11, MPI, OpenMP or BLAS fails the configure
 # (CMAKE_DISABLE_FIND_PACKAGE_<name> makes a REQUIRED find an error), installs it, and configures
-# the consumer with Catch2 and benchmark disabled too. It then checks the package config's
+# the consumer with Catch2 and benchmark disabled too, with examples/own_env_both_stages.cpp (both
+# stages on an environment of the user's own) built and run (--smoke). It then checks the package config's
 # build-type warning: none for a Release consumer, one for a consumer with no build type.
 # PROCESSOR x86_64: the consumer must report the instruction set apes passes on (AVX2 and FMA).
 file(REMOVE_RECURSE ${WORK})
@@ -44,8 +45,12 @@ else()
 endif()
 
 set(warning "apes: CMAKE_BUILD_TYPE is empty")
+set(own_env OFF)
+if(FROM_SOURCE)
+  set(own_env ON)  # both stages on an environment of the consumer's own, from the package alone
+endif()
 run_capture(text ${CMAKE_COMMAND} -S ${APES_SOURCE}/tests/consumer -B ${WORK}/build
-            -DCMAKE_BUILD_TYPE=Release ${consumer_args})
+            -DCMAKE_BUILD_TYPE=Release -DCONSUMER_OWN_ENV=${own_env} ${consumer_args})
 string(FIND "${text}" "${warning}" at)
 if(NOT at EQUAL -1)
   message(FATAL_ERROR "a Release consumer got the build-type warning")
@@ -57,6 +62,12 @@ if(PROCESSOR MATCHES "^(x86_64|AMD64|amd64)$" AND NOT text MATCHES "AVX2 and FMA
 endif()
 if(WITH_STACK)
   run(${WORK}/build/consumer_stack)
+endif()
+if(own_env)
+  run_capture(text ${WORK}/build/own_env_both_stages --smoke)
+  if(NOT text MATCHES "APES +return" OR NOT text MATCHES "RecSAC +return")
+    message(FATAL_ERROR "own_env_both_stages did not print both methods' returns")
+  endif()
 endif()
 
 if(FROM_SOURCE)

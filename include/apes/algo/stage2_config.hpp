@@ -78,9 +78,7 @@ struct Stage2Config {
 
   /// Cross-field checks; a problem as text, or nothing.
   std::optional<std::string> validate() const {
-    if (task != "sparse-2" && task != "semi-sparse-4" && task != "blocks-4")
-      return "task must be sparse-2, semi-sparse-4 (corridor) or blocks-4 (stack), got '" + task +
-             "'";
+    if (task.empty()) return "task must name the transfer task";
     if (warmup_steps < 0 || warmup_steps >= env_steps)
       return "warmup_steps must lie in [0, env_steps)";
     if (!(low_log_std_min < low_log_std_max))
@@ -89,10 +87,11 @@ struct Stage2Config {
   }
 };
 
-/// The named presets ("paper", "quick", "smoke") for a transfer task ("sparse-2",
-/// "semi-sparse-4", "blocks-4"). `with_prior`: the method reuses stage-1 modules (the paper's
-/// Table 2 gives those 1.5e5 env steps and the others 1e6; quick and smoke give every method the
-/// same budget). Throws apes::Error for another name.
+/// The named presets ("paper", "quick", "smoke") for a transfer task: the paper's values of
+/// "sparse-2", "semi-sparse-4" or "blocks-4", and sparse-2's for the task of an environment of
+/// your own (any other name). `with_prior`: the method reuses stage-1 modules (the paper's Table
+/// 2 gives those 1.5e5 env steps and the others 1e6; quick and smoke give every method the same
+/// budget). Throws apes::Error for another preset name or an empty task.
 inline Stage2Config stage2_preset(std::string_view name, std::string_view task,
                                   bool with_prior = true) {
   Stage2Config c;
@@ -106,11 +105,11 @@ inline Stage2Config stage2_preset(std::string_view name, std::string_view task,
     c.beta_0 = 5e-2;
     c.beta_u = 5e-4;
     c.bootstrap_time_limit = true;  // Stack's runs were measured with it (docs/deviations.md)
-  } else if (task != "sparse-2") {
-    throw Error("unknown transfer task '" + std::string(task) +
-                    "'; valid tasks: sparse-2, semi-sparse-4 (corridor), blocks-4 (stack)",
-                "stage2 preset");
+  } else if (task.empty()) {
+    throw Error("the transfer task's name is empty", "stage2 preset");
   }
+  // sparse-2 and a task of your own environment: the paper's sparse-2 values (the struct's
+  // defaults: Q lr 3e-6 in the paper preset, beta_0 = beta_u = 1e-2); set what your task needs.
   if (name == "paper") {
     c.env_steps = with_prior ? 150000 : 1000000;
     return c;

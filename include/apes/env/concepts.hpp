@@ -99,7 +99,8 @@ concept ExpertEnvironment = Environment<E> && requires(const E& cenv, Rng& rng) 
 };
 
 /// An environment conditioned on a task k: a one-hot of static size task_dim, the source task
-/// set p_source(K) (stage 1) and named transfer tasks p_trans(K) (stage 2). transfer_task(name)
+/// set p_source(K) (stage 1) and named transfer tasks p_trans(K) (stage 2); each Task has an
+/// `id`, its position in the one-hot. transfer_task(name)
 /// throws apes::Error listing the valid names when `name` is unknown.
 template <class E>
 concept TaskEnvironment = Environment<E> && requires {
@@ -116,6 +117,9 @@ concept TaskEnvironment = Environment<E> && requires {
   { E::transfer_task_names() } -> std::ranges::random_access_range;
   { E::transfer_task_names()[0] } -> std::convertible_to<std::string_view>;
   { E::transfer_task(name) } -> std::same_as<typename E::Task>;
+} && requires(const typename E::Task& task) {
+  // the task's position in the one-hot (the trainers record it with each stored episode)
+  { task.id } -> std::convertible_to<std::size_t>;
 };
 
 /// An environment that can say whether the episode so far solved its task.

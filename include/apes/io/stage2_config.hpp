@@ -37,7 +37,7 @@ struct Stage2ConfigFile : Stage2Config {
     return std::tuple{
         field("preset", &C::preset, "preset the values started from",
               one_of{"paper", "quick", "smoke", "custom"}),
-        field("task", &C::task, "transfer task", one_of{"sparse-2", "semi-sparse-4", "blocks-4"}),
+        field("task", &C::task, "transfer task (the environment's name for it)", non_empty{}),
         field("seed", &C::seed, "seed of every random number of the run"),
         field("env_steps", &C::env_steps, "environment steps in total", positive{}),
         field("warmup_steps", &C::warmup_steps, "env steps collected before the first update",
