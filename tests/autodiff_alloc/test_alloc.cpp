@@ -273,7 +273,9 @@ TEST_CASE("Eigen's own product allocates a gemm workspace on every call at layer
   CHECK(mallocs > 0);
 #endif
   GemmWorkspace<float> ws;
+  // One warm-up call of each product: a transposed B also grows apes's kernel's copy of it.
   gemm(c, a, Trans::No, b, Trans::No, 1.0f, false, ws);
+  gemm(c, a, Trans::No, b, Trans::Yes, 1.0f, true, ws);
   {
     Counting counting;
     gemm(c, a, Trans::No, b, Trans::No, 1.0f, false, ws);

@@ -1,5 +1,7 @@
 // An allocation-free matrix product: C (+)= op(A) op(B) on row-major storage, with Eigen's own
-// packing and register kernels but a packing workspace that persists across calls.
+// packing and register kernels but a packing workspace that persists across calls; in float,
+// apes's own register kernel (gemm_kernel.hpp) computes all but the last few columns of C with
+// Eigen's bits, at AVX-512's width where the CPU has it.
 //
 // Why: `C.noalias() = A * B` builds a fresh `gemm_blocking_space` for every large product and
 // heap-allocates its packed blocks whenever they exceed EIGEN_STACK_ALLOCATION_LIMIT (128 KiB),
@@ -41,6 +43,7 @@
 #include <type_traits>
 #include <vector>
 
+#include "apes/autodiff/gemm_kernel.hpp"
 #include "apes/core/types.hpp"
 
 #if defined(EIGEN_HAS_OPENMP) && !defined(EIGEN_USE_BLAS)
@@ -123,10 +126,12 @@ class PersistentBlocking : public Eigen::internal::level3_blocking<S, S> {
     this->m_blockA = a_.reserve(std::size_t(this->m_mc * this->m_kc));
     this->m_blockB = b_.reserve(std::size_t(this->m_kc * this->m_nc));
   }
-  std::size_t bytes() const { return (a_.size() + b_.size()) * sizeof(S); }
+  std::size_t bytes() const { return (a_.size() + b_.size() + t_.size()) * sizeof(S); }
+  /// Room for a transposed copy of an operand (apes's own kernel reads B as stored).
+  S* transposed(std::size_t n) { return t_.reserve(n); }
 
  private:
-  GrowBuffer<S> a_, b_;
+  GrowBuffer<S> a_, b_, t_;
 };
 
 }  // namespace detail
@@ -282,9 +287,10 @@ class GemmWorkspace {
 
 namespace detail {
 
+/// Eigen's kernel on one panel: C += alpha op(A) op(B).
 template <class S, Trans TA, Trans TB>
-void gemm_panel(Index m, Index n, Index k, const S* a, Index lda, const S* b, Index ldb, S* c,
-                Index ldc, S alpha, PersistentBlocking<S>& blocking) {
+void eigen_gemm_panel(Index m, Index n, Index k, const S* a, Index lda, const S* b, Index ldb,
+                      S* c, Index ldc, S alpha, PersistentBlocking<S>& blocking) {
   constexpr int lhs_order = TA == Trans::No ? Eigen::RowMajor : Eigen::ColMajor;
   constexpr int rhs_order = TB == Trans::No ? Eigen::RowMajor : Eigen::ColMajor;
   blocking.setup(m, n, k);
@@ -292,6 +298,64 @@ void gemm_panel(Index m, Index n, Index k, const S* a, Index lda, const S* b, In
                                                  Eigen::RowMajor, 1>::run(m, n, k, a, lda, b, ldb,
                                                                           c, 1, ldc, alpha,
                                                                           blocking, nullptr);
+}
+
+/// Whether apes's own kernel (gemm_kernel.hpp) can stand in for Eigen's on op(A) op(B): float,
+/// any transposes (a transposed B is copied to its stored form first: k n copies against m k n
+/// multiply-adds), and Eigen's kernel the AVX2 one whose order it
+/// reproduces (24 x 4 register blocks of 8-float packets). A build for another instruction set
+/// (-DAPES_NATIVE=ON on an AVX-512 CPU) keeps Eigen's kernel throughout.
+template <class S, Trans TA, Trans TB>
+constexpr bool own_kernel_applies() {
+#ifdef APES_AD_OWN_GEMM
+  using Traits = Eigen::internal::gebp_traits<S, S>;
+  return std::is_same_v<S, float> && Traits::mr == 24 && Traits::nr == 4 &&
+         Traits::LhsProgress == 8;
+#else
+  return false;
+#endif
+}
+
+template <class S, Trans TA, Trans TB>
+void gemm_panel(Index m, Index n, Index k, const S* a, Index lda, const S* b, Index ldb, S* c,
+                Index ldc, S alpha, PersistentBlocking<S>& blocking) {
+  if constexpr (own_kernel_applies<S, TA, TB>()) {
+    const GemmKernel kernel = gemm_kernel();
+    // Where apes's kernel is no faster (bench_gemm_kernel), Eigen's runs: a depth under 8 (the
+    // kernel's stores dominate), and a transposed B (its copy) unless C has rows enough to share
+    // the copy and the kernel runs at AVX-512's width. Either way the bits are the same.
+    const bool worth = k >= 8 && (TB == Trans::No || (kernel == GemmKernel::avx512 && m >= 16));
+    if (kernel != GemmKernel::eigen && worth) {
+      // Every column but the last few (fewer than 4, Eigen's scalar path) goes to apes's kernel,
+      // which sums each element as Eigen's would; the rest to Eigen's as a product of their own:
+      // its depth blocking (kc) depends on k alone, and its leftover rows of C are the last
+      // n mod 4 either way, so each element takes the path and order it takes in the whole
+      // product.
+      blocking.setup(m, n, k);
+      const ColumnPaths paths = column_paths(n, blocking.mc());
+      const AStride sa = TA == Trans::No ? AStride{lda, 1} : AStride{1, lda};
+      if (paths.split > 0) {
+        const S* bk = b;  // op(B) row by row: B(k, 0:n)
+        Index ldbk = ldb;
+        if constexpr (TB == Trans::Yes) {
+          // B is stored n x k: op(B)(k, j) = b[j * ldb + k]; copy the columns apes's kernel reads.
+          const Index w = paths.split;
+          S* t = blocking.transposed(std::size_t(k * w));
+          for (Index j = 0; j < w; ++j)
+            for (Index kk = 0; kk < k; ++kk) t[kk * w + j] = b[j * ldb + kk];
+          bk = t;
+          ldbk = w;
+        }
+        own_gemm(kernel, m, paths, k, a, sa, bk, ldbk, c, ldc, alpha, blocking.kc());
+      }
+      if (paths.split < n)
+        eigen_gemm_panel<S, TA, TB>(m, n - paths.split, k, a, lda,
+                                    TB == Trans::No ? b + paths.split : b + paths.split * ldb,
+                                    ldb, c + paths.split, ldc, alpha, blocking);
+      return;
+    }
+  }
+  eigen_gemm_panel<S, TA, TB>(m, n, k, a, lda, b, ldb, c, ldc, alpha, blocking);
 }
 
 template <class S, Trans TA, Trans TB>
@@ -420,7 +484,7 @@ concept GemmOperand = std::is_same_v<typename M::Scalar, S> && bool(M::IsRowMajo
 
 /// C = alpha op(A) op(B) (accumulate = false; C is resized) or C += alpha op(A) op(B)
 /// (accumulate = true; C must already have the product's shape). Shapes are not checked here:
-/// `matmul` checks them. No heap allocation once `ws` has seen the shape.
+/// `matmul` checks them. No heap allocation once `ws` has seen the shape and transposes.
 template <class S, class MA, class MB>
   requires GemmOperand<MA, S> && GemmOperand<MB, S>
 void gemm(Matrix<S>& c, const MA& a, Trans ta, const MB& b, Trans tb, S alpha, bool accumulate,

@@ -1,0 +1,378 @@
+// apes's own register kernel for C += alpha A B in float with row-major A, B and C (the forward
+// product of every layer), with an AVX-512 variant chosen at run time that gives the same bits.
+//
+// Why: a product's bits must not depend on the CPU (docs/reproduce.md, "Same seed, another
+// CPU"), so the portable build runs Eigen's AVX2 kernel even on CPUs with AVX-512, at half their
+// width. Eigen's AVX-512 kernel would give other bits: its register blocks, its leftover paths
+// and its depth blocking follow the packet width.
+//
+// What makes the bits equal: Eigen computes a row-major product as its transpose, so its kernel's
+// "rows" are the columns of C (a layer's output features) and its register blocks run along
+// them: 3 or 2 packets of 8 floats (AVX2) at a time, over the depth in blocks of kc (the
+// blocking of gemm.hpp, a function of the shape). In those blocks every element of C is summed
+// in plain order: acc = 0, acc = fma(B(k, j), A(i, k), acc) for k = k0 .. k0 + kc - 1, then
+// C(i, j) = fma(acc, alpha, C(i, j)), one depth block after the other. Only the last few columns
+// of a block of mc columns (fewer than 16: the 1-packet, half-packet and scalar paths) are summed
+// in another order (two or four interleaved partial sums). This kernel computes the columns that
+// Eigen sums in plain order, in that order, with 8 lanes (AVX2) or 16 (AVX-512); each lane is one
+// element of C, so the vector width changes which elements are computed together, never how one
+// is summed. The few columns left go to Eigen's kernel as a product of their own, where they take
+// the same paths as in the whole product (gemm.hpp, gemm_panel; tests/autodiff/test_gemm_kernel.cpp
+// compares every kernel with Eigen's, bit for bit, over random shapes and both blockings).
+//
+// The kernel needs no packing: a block of B's columns (24 or 64 floats wide, kc deep) stays in
+// L1 while every row of A passes over it.
+#pragma once
+
+#include <algorithm>
+#include <atomic>
+#include <cstdlib>
+#include <string_view>
+
+#include "apes/core/types.hpp"
+
+#if defined(__x86_64__) && defined(__AVX2__) && defined(__FMA__) && \
+    (defined(__GNUC__) || defined(__clang__)) && !defined(EIGEN_DONT_VECTORIZE)
+#include <immintrin.h>
+#define APES_AD_OWN_GEMM 1
+#if defined(__clang__)
+#define APES_UNROLL _Pragma("unroll")
+#else
+#define APES_UNROLL _Pragma("GCC unroll 16")
+#endif
+#endif
+
+namespace apes::ad {
+
+/// Which register kernel runs the forward products (float, row-major, C += alpha A B).
+/// `automatic`: AVX-512 where the CPU has it, else AVX2; `eigen`: Eigen's kernel throughout (the
+/// products before apes had its own); all give the same bits. The environment variable
+/// APES_GEMM_KERNEL (eigen, avx2, avx512) sets the choice at start-up, for benchmarks.
+enum class GemmKernel { automatic, eigen, avx2, avx512 };
+
+namespace detail {
+
+inline bool cpu_has_avx512f() {
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+  static const bool has = __builtin_cpu_supports("avx512f");
+  return has;
+#else
+  return false;
+#endif
+}
+
+/// The kernels this build and this CPU can run.
+inline bool gemm_kernel_available(GemmKernel k) {
+  switch (k) {
+    case GemmKernel::automatic:
+    case GemmKernel::eigen:
+      return true;
+#ifdef APES_AD_OWN_GEMM
+    case GemmKernel::avx2:
+      return true;
+    case GemmKernel::avx512:
+      return cpu_has_avx512f();
+#else
+    default:
+      return false;
+#endif
+  }
+  return false;
+}
+
+inline GemmKernel gemm_kernel_from_environment() {
+  const char* v = std::getenv("APES_GEMM_KERNEL");
+  if (v == nullptr) return GemmKernel::automatic;
+  const std::string_view s(v);
+  GemmKernel k = GemmKernel::automatic;
+  if (s == "eigen") k = GemmKernel::eigen;
+  if (s == "avx2") k = GemmKernel::avx2;
+  if (s == "avx512") k = GemmKernel::avx512;
+  return gemm_kernel_available(k) ? k : GemmKernel::automatic;
+}
+
+inline std::atomic<GemmKernel>& gemm_kernel_setting() {
+  static std::atomic<GemmKernel> k{gemm_kernel_from_environment()};
+  return k;
+}
+
+}  // namespace detail
+
+/// Chooses the kernel of the forward products; false (and no change) if this build or CPU lacks
+/// it. Not to be called while another thread runs a product.
+inline bool set_gemm_kernel(GemmKernel k) {
+  if (!detail::gemm_kernel_available(k)) return false;
+  detail::gemm_kernel_setting().store(k, std::memory_order_relaxed);
+  return true;
+}
+
+/// The kernel the forward products use (`automatic` resolved).
+inline GemmKernel gemm_kernel() {
+  const GemmKernel k = detail::gemm_kernel_setting().load(std::memory_order_relaxed);
+  if (k != GemmKernel::automatic) return k;
+#ifdef APES_AD_OWN_GEMM
+  return detail::cpu_has_avx512f() ? GemmKernel::avx512 : GemmKernel::avx2;
+#else
+  return GemmKernel::eigen;
+#endif
+}
+
+inline const char* gemm_kernel_name(GemmKernel k) {
+  switch (k) {
+    case GemmKernel::automatic: return "automatic";
+    case GemmKernel::eigen: return "eigen";
+    case GemmKernel::avx2: return "avx2";
+    case GemmKernel::avx512: return "avx512";
+  }
+  return "?";
+}
+
+namespace detail {
+
+/// The columns of a row-major product C (Eigen's kernel's rows, in blocks of mc) by the order
+/// in which Eigen's AVX2 kernel sums them: [0, plain) in plain order (every block of mc, a
+/// multiple of 24, whole, and of the last block its 3-packet (24) and 2-packet (16) register
+/// blocks), [plain, split) in its 1-packet (8) and half-packet (4) paths, the rest (fewer than 4)
+/// in its scalar path.
+struct ColumnPaths {
+  Index plain = 0, one_packet = 0, split = 0;  // one_packet: where the half-packet path starts
+};
+inline ColumnPaths column_paths(Index n, Index mc) {
+  ColumnPaths p;
+  if (mc <= 0 || n <= 0) return p;
+  const Index last_start = (n - 1) / mc * mc;
+  Index left = n - last_start;
+  p.plain = last_start + left / 24 * 24 + left % 24 / 16 * 16;
+  left = n - p.plain;
+  p.one_packet = p.plain + left / 8 * 8;
+  p.split = p.one_packet + (n - p.one_packet) / 4 * 4;
+  return p;
+}
+inline Index plain_order_columns(Index n, Index mc) { return column_paths(n, mc).plain; }
+
+#ifdef APES_AD_OWN_GEMM
+
+/// A(i, k) at a[i * ra + k * ka]: (lda, 1) for A as stored, (1, lda) for A transposed.
+struct AStride {
+  Index row, depth;
+};
+
+/// R rows of C by V packets of 8 columns, over kn of the depth, in plain order: a points at
+/// A(i0, k0), b at B(k0, j0), c at C(i0, j0).
+template <int R, int V>
+void nn_tile_avx2(Index kn, const float* a, AStride sa, const float* b, Index ldb, float* c,
+                  Index ldc, float alpha) {
+  __m256 acc[R][V];
+  APES_UNROLL
+  for (int r = 0; r < R; ++r)
+    APES_UNROLL
+    for (int v = 0; v < V; ++v) acc[r][v] = _mm256_setzero_ps();
+  for (Index k = 0; k < kn; ++k) {
+    __m256 w[V];
+    APES_UNROLL
+    for (int v = 0; v < V; ++v) w[v] = _mm256_loadu_ps(b + k * ldb + 8 * v);
+    APES_UNROLL
+    for (int r = 0; r < R; ++r) {
+      const __m256 x = _mm256_broadcast_ss(a + r * sa.row + k * sa.depth);
+      APES_UNROLL
+      for (int v = 0; v < V; ++v) acc[r][v] = _mm256_fmadd_ps(w[v], x, acc[r][v]);
+    }
+  }
+  const __m256 al = _mm256_set1_ps(alpha);
+  APES_UNROLL
+  for (int r = 0; r < R; ++r)
+    APES_UNROLL
+    for (int v = 0; v < V; ++v) {
+      float* p = c + r * ldc + 8 * v;
+      _mm256_storeu_ps(p, _mm256_fmadd_ps(acc[r][v], al, _mm256_loadu_ps(p)));
+    }
+}
+
+/// R rows of C by V packets of 16 columns (the last one masked by `last`), in plain order.
+template <int R, int V>
+__attribute__((target("avx512f"))) void nn_tile_avx512(Index kn, const float* a, AStride sa,
+                                                        const float* b, Index ldb, float* c,
+                                                        Index ldc, float alpha,
+                                                        __mmask16 last) {
+  __m512 acc[R][V];
+  APES_UNROLL
+  for (int r = 0; r < R; ++r)
+    APES_UNROLL
+    for (int v = 0; v < V; ++v) acc[r][v] = _mm512_setzero_ps();
+  for (Index k = 0; k < kn; ++k) {
+    __m512 w[V];
+    APES_UNROLL
+    for (int v = 0; v + 1 < V; ++v) w[v] = _mm512_loadu_ps(b + k * ldb + 16 * v);
+    w[V - 1] = _mm512_maskz_loadu_ps(last, b + k * ldb + 16 * (V - 1));
+    APES_UNROLL
+    for (int r = 0; r < R; ++r) {
+      const __m512 x = _mm512_set1_ps(a[r * sa.row + k * sa.depth]);
+      APES_UNROLL
+      for (int v = 0; v < V; ++v) acc[r][v] = _mm512_fmadd_ps(w[v], x, acc[r][v]);
+    }
+  }
+  const __m512 al = _mm512_set1_ps(alpha);
+  APES_UNROLL
+  for (int r = 0; r < R; ++r) {
+    APES_UNROLL
+    for (int v = 0; v + 1 < V; ++v) {
+      float* p = c + r * ldc + 16 * v;
+      _mm512_storeu_ps(p, _mm512_fmadd_ps(acc[r][v], al, _mm512_loadu_ps(p)));
+    }
+    float* p = c + r * ldc + 16 * (V - 1);
+    _mm512_mask_storeu_ps(p, last, _mm512_fmadd_ps(acc[r][V - 1], al,
+                                                   _mm512_maskz_loadu_ps(last, p)));
+  }
+}
+
+/// One packet of 8 (AVX) or 4 (SSE, with FMA) floats: Eigen's Packet8f and Packet4f.
+struct Lanes8 {
+  using T = __m256;
+  static T zero() { return _mm256_setzero_ps(); }
+  static T load(const float* p) { return _mm256_loadu_ps(p); }
+  static T set1(float x) { return _mm256_set1_ps(x); }
+  static T fma(T a, T b, T c) { return _mm256_fmadd_ps(a, b, c); }
+  static T add(T a, T b) { return _mm256_add_ps(a, b); }
+  static void store(float* p, T x) { _mm256_storeu_ps(p, x); }
+};
+struct Lanes4 {
+  using T = __m128;
+  static T zero() { return _mm_setzero_ps(); }
+  static T load(const float* p) { return _mm_loadu_ps(p); }
+  static T set1(float x) { return _mm_set1_ps(x); }
+  static T fma(T a, T b, T c) { return _mm_fmadd_ps(a, b, c); }
+  static T add(T a, T b) { return _mm_add_ps(a, b); }
+  static void store(float* p, T x) { _mm_storeu_ps(p, x); }
+};
+
+/// Eigen's 1-packet and half-packet paths (GeneralBlockPanelKernel.h, lhs_process_one_packet):
+/// one packet of columns by R rows. With Split (rows in Eigen's groups of 4), the even and the
+/// odd steps of the depth's first kn & ~7 are summed apart and added, then the rest of the depth
+/// follows in order; without (the last rows, m mod 4), plain order.
+template <bool Split, int R, class L>
+void narrow_tile(Index kn, const float* a, AStride sa, const float* b, Index ldb, float* c,
+                 Index ldc, float alpha) {
+  using T = typename L::T;
+  T even[R], odd[R];
+  APES_UNROLL
+  for (int r = 0; r < R; ++r) even[r] = odd[r] = L::zero();
+  Index k = 0;
+  if constexpr (Split) {
+    const Index peeled = kn & ~Index(7);
+    for (; k < peeled; k += 2) {
+      const T w0 = L::load(b + k * ldb), w1 = L::load(b + (k + 1) * ldb);
+      APES_UNROLL
+      for (int r = 0; r < R; ++r) {
+        even[r] = L::fma(w0, L::set1(a[r * sa.row + k * sa.depth]), even[r]);
+        odd[r] = L::fma(w1, L::set1(a[r * sa.row + (k + 1) * sa.depth]), odd[r]);
+      }
+    }
+    APES_UNROLL
+    for (int r = 0; r < R; ++r) even[r] = L::add(even[r], odd[r]);
+  }
+  for (; k < kn; ++k) {
+    const T w = L::load(b + k * ldb);
+    APES_UNROLL
+    for (int r = 0; r < R; ++r) even[r] = L::fma(w, L::set1(a[r * sa.row + k * sa.depth]), even[r]);
+  }
+  const T al = L::set1(alpha);
+  APES_UNROLL
+  for (int r = 0; r < R; ++r) {
+    float* p = c + r * ldc;
+    L::store(p, L::fma(even[r], al, L::load(p)));
+  }
+}
+
+/// Register blocks: AVX2 4 rows x 3 packets (12 accumulators of 16 registers, Eigen's own
+/// 24 x 4), AVX-512 6 rows x 4 packets (24 of 32).
+inline constexpr int kAvx2Rows = 4, kAvx2Packets = 3, kAvx512Rows = 6, kAvx512Packets = 4;
+
+template <int V>
+void nn_rows_avx2(int rows, Index kn, const float* a, AStride sa, const float* b, Index ldb,
+                  float* c, Index ldc, float alpha) {
+  switch (rows) {
+    case 1: nn_tile_avx2<1, V>(kn, a, sa, b, ldb, c, ldc, alpha); break;
+    case 2: nn_tile_avx2<2, V>(kn, a, sa, b, ldb, c, ldc, alpha); break;
+    case 3: nn_tile_avx2<3, V>(kn, a, sa, b, ldb, c, ldc, alpha); break;
+    default: nn_tile_avx2<4, V>(kn, a, sa, b, ldb, c, ldc, alpha); break;
+  }
+}
+
+template <int V>
+__attribute__((target("avx512f"))) void nn_rows_avx512(int rows, Index kn, const float* a,
+                                                        AStride sa, const float* b, Index ldb,
+                                                        float* c, Index ldc, float alpha,
+                                                        __mmask16 last) {
+  switch (rows) {
+    case 1: nn_tile_avx512<1, V>(kn, a, sa, b, ldb, c, ldc, alpha, last); break;
+    case 2: nn_tile_avx512<2, V>(kn, a, sa, b, ldb, c, ldc, alpha, last); break;
+    case 3: nn_tile_avx512<3, V>(kn, a, sa, b, ldb, c, ldc, alpha, last); break;
+    case 4: nn_tile_avx512<4, V>(kn, a, sa, b, ldb, c, ldc, alpha, last); break;
+    case 5: nn_tile_avx512<5, V>(kn, a, sa, b, ldb, c, ldc, alpha, last); break;
+    default: nn_tile_avx512<6, V>(kn, a, sa, b, ldb, c, ldc, alpha, last); break;
+  }
+}
+
+/// Columns [j0, j0 + width of L) of C, every row, by Eigen's 1-packet or half-packet path.
+template <class L>
+void narrow_columns(Index m, Index kn, const float* a, AStride sa, const float* b, Index ldb,
+                    float* c, Index ldc, float alpha) {
+  const Index groups = m / 4 * 4;
+  for (Index i0 = 0; i0 < groups; i0 += 4)
+    narrow_tile<true, 4, L>(kn, a + i0 * sa.row, sa, b, ldb, c + i0 * ldc, ldc, alpha);
+  for (Index i0 = groups; i0 < m; ++i0)
+    narrow_tile<false, 1, L>(kn, a + i0 * sa.row, sa, b, ldb, c + i0 * ldc, ldc, alpha);
+}
+
+/// C(0:m, 0:split) += alpha op(A)(0:m, 0:k) B(0:k, 0:split) with every element summed as
+/// Eigen's AVX2 kernel sums it (`paths` from column_paths), one depth block of kc after the
+/// other. op(A)(i, k) is a[i * sa.row + k * sa.depth].
+inline void own_gemm(GemmKernel kernel, Index m, const ColumnPaths& paths, Index k, const float* a,
+                     AStride sa, const float* b, Index ldb, float* c, Index ldc, float alpha,
+                     Index kc) {
+  const bool wide = kernel == GemmKernel::avx512;
+  const Index block_cols = wide ? 16 * kAvx512Packets : 8 * kAvx2Packets;
+  const Index block_rows = wide ? kAvx512Rows : kAvx2Rows;
+  const Index p = paths.plain;
+  for (Index k0 = 0; k0 < k; k0 += kc) {
+    const Index kn = std::min(kc, k - k0);
+    const float* ak = a + k0 * sa.depth;
+    const float* bk = b + k0 * ldb;
+    for (Index j0 = 0; j0 < p; j0 += block_cols) {
+      const Index width = std::min(block_cols, p - j0);
+      const float* bj = bk + j0;
+      for (Index i0 = 0; i0 < m; i0 += block_rows) {
+        const int rows = int(std::min(block_rows, m - i0));
+        const float* ai = ak + i0 * sa.row;
+        float* ci = c + i0 * ldc + j0;
+        if (wide) {
+          const int packets = int((width + 15) / 16);
+          const int rest = int(width - 16 * (packets - 1));
+          const __mmask16 last = __mmask16((1u << rest) - 1u);
+          switch (packets) {
+            case 1: nn_rows_avx512<1>(rows, kn, ai, sa, bj, ldb, ci, ldc, alpha, last); break;
+            case 2: nn_rows_avx512<2>(rows, kn, ai, sa, bj, ldb, ci, ldc, alpha, last); break;
+            case 3: nn_rows_avx512<3>(rows, kn, ai, sa, bj, ldb, ci, ldc, alpha, last); break;
+            default: nn_rows_avx512<4>(rows, kn, ai, sa, bj, ldb, ci, ldc, alpha, last); break;
+          }
+        } else {
+          switch (width / 8) {
+            case 1: nn_rows_avx2<1>(rows, kn, ai, sa, bj, ldb, ci, ldc, alpha); break;
+            case 2: nn_rows_avx2<2>(rows, kn, ai, sa, bj, ldb, ci, ldc, alpha); break;
+            default: nn_rows_avx2<3>(rows, kn, ai, sa, bj, ldb, ci, ldc, alpha); break;
+          }
+        }
+      }
+    }
+    if (paths.one_packet > p)
+      narrow_columns<Lanes8>(m, kn, ak, sa, bk + p, ldb, c + p, ldc, alpha);
+    if (paths.split > paths.one_packet)
+      narrow_columns<Lanes4>(m, kn, ak, sa, bk + paths.one_packet, ldb, c + paths.one_packet, ldc,
+                             alpha);
+  }
+}
+
+#endif  // APES_AD_OWN_GEMM
+
+}  // namespace detail
+}  // namespace apes::ad
