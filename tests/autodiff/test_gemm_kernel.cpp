@@ -2,6 +2,7 @@
 #include <catch2/catch.hpp>
 
 #include <cstring>
+#include <limits>
 #include <vector>
 
 #include "apes/autodiff/gemm.hpp"
@@ -116,16 +117,29 @@ TEST_CASE("apes's kernel gives Eigen's bits for every shape, alpha and transpose
       });
     }
   }
-  // The whole product through gemm (and its panels over threads) too.
+  // The whole product through gemm: C = op(A) op(B) reads nothing of C's old values (NaN here),
+  // over one and several depth blocks and for every transpose.
   for (GemmKernel g : kernels) {
-    REQUIRE(set_gemm_kernel(g));
-    const MatrixR a = spread(rng, 976, 128), b = spread(rng, 128, 128);
-    MatrixR c, ref;
-    GemmWorkspace<float> ws;
-    gemm(c, a, Trans::No, b, Trans::No, 1.0f, false, ws);
-    REQUIRE(set_gemm_kernel(GemmKernel::eigen));
-    gemm(ref, a, Trans::No, b, Trans::No, 1.0f, false, ws);
-    CHECK(same_bits(c, ref));
+    for (const auto& s : std::vector<std::array<Index, 3>>{{976, 128, 128}, {300, 400, 130}}) {
+      const Index m = s[0], k = s[1], n = s[2];
+      const MatrixR a = spread(rng, m, k), b = spread(rng, k, n);
+      const MatrixR at = a.transpose(), bt = b.transpose();
+      for (int t = 0; t < 4; ++t) {
+        const Trans ta = t & 1 ? Trans::Yes : Trans::No, tb = t & 2 ? Trans::Yes : Trans::No;
+        const MatrixR& ao = ta == Trans::No ? a : at;
+        const MatrixR& bo = tb == Trans::No ? b : bt;
+        GemmWorkspace<float> ws;
+        MatrixR ref;
+        REQUIRE(set_gemm_kernel(GemmKernel::eigen));
+        gemm(ref, ao, ta, bo, tb, 1.0f, false, ws);
+        REQUIRE(set_gemm_kernel(g));
+        MatrixR c = MatrixR::Constant(m, n, std::numeric_limits<float>::quiet_NaN());
+        gemm(c, ao, ta, bo, tb, 1.0f, false, ws);
+        INFO("m " << m << " k " << k << " n " << n << " t " << t << " kernel "
+                  << gemm_kernel_name(g));
+        CHECK(same_bits(c, ref));
+      }
+    }
   }
 }
 

@@ -316,9 +316,18 @@ constexpr bool own_kernel_applies() {
 #endif
 }
 
+/// Zeroes C(0:m, j0:n), a panel's columns that Eigen's kernel will accumulate into.
+template <class S>
+void zero_columns(Index m, Index j0, Index n, S* c, Index ldc) {
+  for (Index i = 0; i < m; ++i) std::fill(c + i * ldc + j0, c + i * ldc + n, S(0));
+}
+
+/// C += alpha op(A) op(B) on one panel, or with `overwrite` C = alpha op(A) op(B) (C's old
+/// values unread: the bits of Eigen's accumulation into a zeroed C).
 template <class S, Trans TA, Trans TB>
 void gemm_panel(Index m, Index n, Index k, const S* a, Index lda, const S* b, Index ldb, S* c,
-                Index ldc, S alpha, PersistentBlocking<S>& blocking) {
+                Index ldc, S alpha, PersistentBlocking<S>& blocking, bool overwrite = false) {
+#ifdef APES_AD_OWN_GEMM
   if constexpr (own_kernel_applies<S, TA, TB>()) {
     const GemmKernel kernel = gemm_kernel();
     // Where apes's kernel is no faster (bench_gemm_kernel), Eigen's runs: a depth under 8 (the
@@ -346,8 +355,9 @@ void gemm_panel(Index m, Index n, Index k, const S* a, Index lda, const S* b, In
           bk = t;
           ldbk = w;
         }
-        own_gemm(kernel, m, paths, k, a, sa, bk, ldbk, c, ldc, alpha, blocking.kc());
+        own_gemm(kernel, m, paths, k, a, sa, bk, ldbk, c, ldc, alpha, blocking.kc(), overwrite);
       }
+      if (paths.split < n && overwrite) zero_columns(m, paths.split, n, c, ldc);
       if (paths.split < n)
         eigen_gemm_panel<S, TA, TB>(m, n - paths.split, k, a, lda,
                                     TB == Trans::No ? b + paths.split : b + paths.split * ldb,
@@ -355,12 +365,14 @@ void gemm_panel(Index m, Index n, Index k, const S* a, Index lda, const S* b, In
       return;
     }
   }
+#endif
+  if (overwrite) zero_columns(m, Index(0), n, c, ldc);
   eigen_gemm_panel<S, TA, TB>(m, n, k, a, lda, b, ldb, c, ldc, alpha, blocking);
 }
 
 template <class S, Trans TA, Trans TB>
 void gemm_dispatch(Index m, Index n, Index k, const S* a, Index lda, const S* b, Index ldb, S* c,
-                   Index ldc, S alpha, GemmWorkspace<S>& ws) {
+                   Index ldc, S alpha, GemmWorkspace<S>& ws, bool overwrite = false) {
   using Traits = Eigen::internal::gebp_traits<S, S>;
   int panels = 1;
 #ifdef APES_AD_GEMM_OPENMP
@@ -383,7 +395,7 @@ void gemm_dispatch(Index m, Index n, Index k, const S* a, Index lda, const S* b,
   if (chunk == 0) panels = 1;
   ws.reserve_threads(panels);
   if (panels == 1) {
-    gemm_panel<S, TA, TB>(m, n, k, a, lda, b, ldb, c, ldc, alpha, ws.thread(0));
+    gemm_panel<S, TA, TB>(m, n, k, a, lda, b, ldb, c, ldc, alpha, ws.thread(0), overwrite);
     return;
   }
   // Panel t of `panels`: rows (or columns) [chunk * t, chunk * (t + 1)), the last one to the end.
@@ -392,11 +404,12 @@ void gemm_dispatch(Index m, Index n, Index k, const S* a, Index lda, const S* b,
     const S *a, *b;
     S* c;
     S alpha;
-    bool split_rows;
+    bool split_rows, overwrite;
     int panels;
     GemmWorkspace<S>* ws;
   };
-  Job job{m, n, k, lda, ldb, ldc, extent, chunk, a, b, c, alpha, split_rows, panels, &ws};
+  Job job{m, n, k, lda, ldb, ldc, extent, chunk, a, b, c, alpha, split_rows, overwrite, panels,
+          &ws};
   auto panel = [](void* ctx, int t) {
     const Job& j = *static_cast<const Job*>(ctx);
     const Index start = j.base * t;
@@ -406,11 +419,11 @@ void gemm_dispatch(Index m, Index n, Index k, const S* a, Index lda, const S* b,
     if (j.split_rows) {
       const S* as = TA == Trans::No ? j.a + start * j.lda : j.a + start;
       gemm_panel<S, TA, TB>(len, j.n, j.k, as, j.lda, j.b, j.ldb, j.c + start * j.ldc, j.ldc,
-                            j.alpha, blocking);
+                            j.alpha, blocking, j.overwrite);
     } else {
       const S* bs = TB == Trans::No ? j.b + start : j.b + start * j.ldb;
       gemm_panel<S, TA, TB>(j.m, len, j.k, j.a, j.lda, bs, j.ldb, j.c + start, j.ldc, j.alpha,
-                            blocking);
+                            blocking, j.overwrite);
     }
   };
   ws.pool(panels - 1).run(panel, &job, panels);
@@ -459,7 +472,10 @@ void gemm_typed(Matrix<S>& c, const MA& a, const MB& b, S alpha, bool accumulate
   const Index n = TB == Trans::No ? b.cols() : b.rows();
   if (!accumulate) c.resize(m, n);
   if (m == 0 || n == 0) return;
-  if (!accumulate) c.setZero();  // Eigen's kernels accumulate, as Eigen's own `=` product does
+  const bool packed = m + n + k >= EIGEN_GEMM_TO_COEFFBASED_THRESHOLD && m != 1 && n != 1;
+  // Eigen's kernels accumulate, as Eigen's own `=` product does; a packed product zeroes what
+  // its panels hand to Eigen's kernel, and apes's kernel adds its first depth block to zero.
+  if (!accumulate && (!packed || k == 0)) c.setZero();
   if (k == 0) return;
   if (m + n + k < EIGEN_GEMM_TO_COEFFBASED_THRESHOLD) {
     small_product<S, TA, TB>(c, a, b, alpha);
@@ -467,7 +483,7 @@ void gemm_typed(Matrix<S>& c, const MA& a, const MB& b, S alpha, bool accumulate
     vector_product<S, TA, TB>(c, a, b, m, n, k, alpha);
   } else {
     gemm_dispatch<S, TA, TB>(m, n, k, a.data(), a.outerStride(), b.data(), b.outerStride(),
-                             c.data(), c.cols(), alpha, ws);
+                             c.data(), c.cols(), alpha, ws, !accumulate);
   }
 }
 

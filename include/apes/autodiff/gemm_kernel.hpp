@@ -161,7 +161,7 @@ struct AStride {
 /// A(i0, k0), b at B(k0, j0), c at C(i0, j0).
 template <int R, int V>
 void nn_tile_avx2(Index kn, const float* a, AStride sa, const float* b, Index ldb, float* c,
-                  Index ldc, float alpha) {
+                  Index ldc, float alpha, bool load_c) {
   __m256 acc[R][V];
   APES_UNROLL
   for (int r = 0; r < R; ++r)
@@ -184,7 +184,8 @@ void nn_tile_avx2(Index kn, const float* a, AStride sa, const float* b, Index ld
     APES_UNROLL
     for (int v = 0; v < V; ++v) {
       float* p = c + r * ldc + 8 * v;
-      _mm256_storeu_ps(p, _mm256_fmadd_ps(acc[r][v], al, _mm256_loadu_ps(p)));
+      _mm256_storeu_ps(
+          p, _mm256_fmadd_ps(acc[r][v], al, load_c ? _mm256_loadu_ps(p) : _mm256_setzero_ps()));
     }
 }
 
@@ -193,7 +194,7 @@ template <int R, int V>
 __attribute__((target("avx512f"))) void nn_tile_avx512(Index kn, const float* a, AStride sa,
                                                         const float* b, Index ldb, float* c,
                                                         Index ldc, float alpha,
-                                                        __mmask16 last) {
+                                                        __mmask16 last, bool load_c) {
   __m512 acc[R][V];
   APES_UNROLL
   for (int r = 0; r < R; ++r)
@@ -217,11 +218,14 @@ __attribute__((target("avx512f"))) void nn_tile_avx512(Index kn, const float* a,
     APES_UNROLL
     for (int v = 0; v + 1 < V; ++v) {
       float* p = c + r * ldc + 16 * v;
-      _mm512_storeu_ps(p, _mm512_fmadd_ps(acc[r][v], al, _mm512_loadu_ps(p)));
+      _mm512_storeu_ps(
+          p, _mm512_fmadd_ps(acc[r][v], al, load_c ? _mm512_loadu_ps(p) : _mm512_setzero_ps()));
     }
     float* p = c + r * ldc + 16 * (V - 1);
-    _mm512_mask_storeu_ps(p, last, _mm512_fmadd_ps(acc[r][V - 1], al,
-                                                   _mm512_maskz_loadu_ps(last, p)));
+    _mm512_mask_storeu_ps(
+        p, last,
+        _mm512_fmadd_ps(acc[r][V - 1], al,
+                        load_c ? _mm512_maskz_loadu_ps(last, p) : _mm512_setzero_ps()));
   }
 }
 
@@ -251,7 +255,7 @@ struct Lanes4 {
 /// follows in order; without (the last rows, m mod 4), plain order.
 template <bool Split, int R, class L>
 void narrow_tile(Index kn, const float* a, AStride sa, const float* b, Index ldb, float* c,
-                 Index ldc, float alpha) {
+                 Index ldc, float alpha, bool load_c) {
   using T = typename L::T;
   T even[R], odd[R];
   APES_UNROLL
@@ -279,7 +283,7 @@ void narrow_tile(Index kn, const float* a, AStride sa, const float* b, Index ldb
   APES_UNROLL
   for (int r = 0; r < R; ++r) {
     float* p = c + r * ldc;
-    L::store(p, L::fma(even[r], al, L::load(p)));
+    L::store(p, L::fma(even[r], al, load_c ? L::load(p) : L::zero()));
   }
 }
 
@@ -289,12 +293,12 @@ inline constexpr int kAvx2Rows = 4, kAvx2Packets = 3, kAvx512Rows = 6, kAvx512Pa
 
 template <int V>
 void nn_rows_avx2(int rows, Index kn, const float* a, AStride sa, const float* b, Index ldb,
-                  float* c, Index ldc, float alpha) {
+                  float* c, Index ldc, float alpha, bool load_c) {
   switch (rows) {
-    case 1: nn_tile_avx2<1, V>(kn, a, sa, b, ldb, c, ldc, alpha); break;
-    case 2: nn_tile_avx2<2, V>(kn, a, sa, b, ldb, c, ldc, alpha); break;
-    case 3: nn_tile_avx2<3, V>(kn, a, sa, b, ldb, c, ldc, alpha); break;
-    default: nn_tile_avx2<4, V>(kn, a, sa, b, ldb, c, ldc, alpha); break;
+    case 1: nn_tile_avx2<1, V>(kn, a, sa, b, ldb, c, ldc, alpha, load_c); break;
+    case 2: nn_tile_avx2<2, V>(kn, a, sa, b, ldb, c, ldc, alpha, load_c); break;
+    case 3: nn_tile_avx2<3, V>(kn, a, sa, b, ldb, c, ldc, alpha, load_c); break;
+    default: nn_tile_avx2<4, V>(kn, a, sa, b, ldb, c, ldc, alpha, load_c); break;
   }
 }
 
@@ -302,40 +306,43 @@ template <int V>
 __attribute__((target("avx512f"))) void nn_rows_avx512(int rows, Index kn, const float* a,
                                                         AStride sa, const float* b, Index ldb,
                                                         float* c, Index ldc, float alpha,
-                                                        __mmask16 last) {
+                                                        __mmask16 last, bool load_c) {
   switch (rows) {
-    case 1: nn_tile_avx512<1, V>(kn, a, sa, b, ldb, c, ldc, alpha, last); break;
-    case 2: nn_tile_avx512<2, V>(kn, a, sa, b, ldb, c, ldc, alpha, last); break;
-    case 3: nn_tile_avx512<3, V>(kn, a, sa, b, ldb, c, ldc, alpha, last); break;
-    case 4: nn_tile_avx512<4, V>(kn, a, sa, b, ldb, c, ldc, alpha, last); break;
-    case 5: nn_tile_avx512<5, V>(kn, a, sa, b, ldb, c, ldc, alpha, last); break;
-    default: nn_tile_avx512<6, V>(kn, a, sa, b, ldb, c, ldc, alpha, last); break;
+    case 1: nn_tile_avx512<1, V>(kn, a, sa, b, ldb, c, ldc, alpha, last, load_c); break;
+    case 2: nn_tile_avx512<2, V>(kn, a, sa, b, ldb, c, ldc, alpha, last, load_c); break;
+    case 3: nn_tile_avx512<3, V>(kn, a, sa, b, ldb, c, ldc, alpha, last, load_c); break;
+    case 4: nn_tile_avx512<4, V>(kn, a, sa, b, ldb, c, ldc, alpha, last, load_c); break;
+    case 5: nn_tile_avx512<5, V>(kn, a, sa, b, ldb, c, ldc, alpha, last, load_c); break;
+    default: nn_tile_avx512<6, V>(kn, a, sa, b, ldb, c, ldc, alpha, last, load_c); break;
   }
 }
 
 /// Columns [j0, j0 + width of L) of C, every row, by Eigen's 1-packet or half-packet path.
 template <class L>
 void narrow_columns(Index m, Index kn, const float* a, AStride sa, const float* b, Index ldb,
-                    float* c, Index ldc, float alpha) {
+                    float* c, Index ldc, float alpha, bool load_c) {
   const Index groups = m / 4 * 4;
   for (Index i0 = 0; i0 < groups; i0 += 4)
-    narrow_tile<true, 4, L>(kn, a + i0 * sa.row, sa, b, ldb, c + i0 * ldc, ldc, alpha);
+    narrow_tile<true, 4, L>(kn, a + i0 * sa.row, sa, b, ldb, c + i0 * ldc, ldc, alpha, load_c);
   for (Index i0 = groups; i0 < m; ++i0)
-    narrow_tile<false, 1, L>(kn, a + i0 * sa.row, sa, b, ldb, c + i0 * ldc, ldc, alpha);
+    narrow_tile<false, 1, L>(kn, a + i0 * sa.row, sa, b, ldb, c + i0 * ldc, ldc, alpha,
+                              load_c);
 }
 
 /// C(0:m, 0:split) += alpha op(A)(0:m, 0:k) B(0:k, 0:split) with every element summed as
 /// Eigen's AVX2 kernel sums it (`paths` from column_paths), one depth block of kc after the
-/// other. op(A)(i, k) is a[i * sa.row + k * sa.depth].
+/// other. op(A)(i, k) is a[i * sa.row + k * sa.depth]. With `overwrite`, C's old values are
+/// not read: the first depth block adds to zero, as Eigen's kernel does on a zeroed C.
 inline void own_gemm(GemmKernel kernel, Index m, const ColumnPaths& paths, Index k, const float* a,
                      AStride sa, const float* b, Index ldb, float* c, Index ldc, float alpha,
-                     Index kc) {
+                     Index kc, bool overwrite) {
   const bool wide = kernel == GemmKernel::avx512;
   const Index block_cols = wide ? 16 * kAvx512Packets : 8 * kAvx2Packets;
   const Index block_rows = wide ? kAvx512Rows : kAvx2Rows;
   const Index p = paths.plain;
   for (Index k0 = 0; k0 < k; k0 += kc) {
     const Index kn = std::min(kc, k - k0);
+    const bool load_c = !overwrite || k0 > 0;
     const float* ak = a + k0 * sa.depth;
     const float* bk = b + k0 * ldb;
     for (Index j0 = 0; j0 < p; j0 += block_cols) {
@@ -350,25 +357,25 @@ inline void own_gemm(GemmKernel kernel, Index m, const ColumnPaths& paths, Index
           const int rest = int(width - 16 * (packets - 1));
           const __mmask16 last = __mmask16((1u << rest) - 1u);
           switch (packets) {
-            case 1: nn_rows_avx512<1>(rows, kn, ai, sa, bj, ldb, ci, ldc, alpha, last); break;
-            case 2: nn_rows_avx512<2>(rows, kn, ai, sa, bj, ldb, ci, ldc, alpha, last); break;
-            case 3: nn_rows_avx512<3>(rows, kn, ai, sa, bj, ldb, ci, ldc, alpha, last); break;
-            default: nn_rows_avx512<4>(rows, kn, ai, sa, bj, ldb, ci, ldc, alpha, last); break;
+            case 1: nn_rows_avx512<1>(rows, kn, ai, sa, bj, ldb, ci, ldc, alpha, last, load_c); break;
+            case 2: nn_rows_avx512<2>(rows, kn, ai, sa, bj, ldb, ci, ldc, alpha, last, load_c); break;
+            case 3: nn_rows_avx512<3>(rows, kn, ai, sa, bj, ldb, ci, ldc, alpha, last, load_c); break;
+            default: nn_rows_avx512<4>(rows, kn, ai, sa, bj, ldb, ci, ldc, alpha, last, load_c); break;
           }
         } else {
           switch (width / 8) {
-            case 1: nn_rows_avx2<1>(rows, kn, ai, sa, bj, ldb, ci, ldc, alpha); break;
-            case 2: nn_rows_avx2<2>(rows, kn, ai, sa, bj, ldb, ci, ldc, alpha); break;
-            default: nn_rows_avx2<3>(rows, kn, ai, sa, bj, ldb, ci, ldc, alpha); break;
+            case 1: nn_rows_avx2<1>(rows, kn, ai, sa, bj, ldb, ci, ldc, alpha, load_c); break;
+            case 2: nn_rows_avx2<2>(rows, kn, ai, sa, bj, ldb, ci, ldc, alpha, load_c); break;
+            default: nn_rows_avx2<3>(rows, kn, ai, sa, bj, ldb, ci, ldc, alpha, load_c); break;
           }
         }
       }
     }
     if (paths.one_packet > p)
-      narrow_columns<Lanes8>(m, kn, ak, sa, bk + p, ldb, c + p, ldc, alpha);
+      narrow_columns<Lanes8>(m, kn, ak, sa, bk + p, ldb, c + p, ldc, alpha, load_c);
     if (paths.split > paths.one_packet)
       narrow_columns<Lanes4>(m, kn, ak, sa, bk + paths.one_packet, ldb, c + paths.one_packet, ldc,
-                             alpha);
+                             alpha, load_c);
   }
 }
 
