@@ -13,7 +13,8 @@
 //   Adam (3e-4) on the network, a second Adam (mask_lr, paper 3e-4) on the mask's logits
 //
 // "Without the mask" is the prior of `apes-h20` (igf::History<20>, no mask, no entropy term):
-// the same network on the raw input. A batch is 128 whole episodes of at most 30 steps (rows
+// the same network on the raw input. The loss is the library's (algo::PriorDistillation, the type
+// stage 1 uses), not a copy of it. A batch is 128 whole episodes of at most 30 steps (rows
 // past an episode's 24 steps are padding: valid = 0, as data::Batch pads them), 3,840 rows; the
 // small case is 128 rows. The tape-free batch-1 forward is HighLevelNet::forward(x, workspace),
 // the path a rollout takes. The apes step below uses the library's own types (PriorNet,
@@ -23,6 +24,7 @@
 #include <cstdint>
 #include <string>
 
+#include "apes/algo/objectives/distillation.hpp"
 #include "apes/autodiff.hpp"
 #include "apes/core.hpp"
 #include "apes/dist.hpp"
@@ -108,12 +110,6 @@ PriorNet<P, Env, kLatents> make_prior() {
   return net;
 }
 
-inline nn::Adam<Real> make_adam(double lr) {
-  nn::AdamConfig a;
-  a.lr = lr;
-  return nn::Adam<Real>(a);
-}
-
 /// The step of prior spec P on the apes tape, as Stage1::prior_loss and prior_step run it.
 template <class P>
 class ApesStep {
@@ -121,7 +117,8 @@ class ApesStep {
   using Net = PriorNet<P, Env, kLatents>;
   static constexpr bool masked = Net::attentive;
 
-  ApesStep() : net_(make_prior<P>()), opt_(make_adam(kLr)), mask_opt_(make_adam(kMaskLr)) {}
+  ApesStep() : net_(make_prior<P>()), opt_(nn::AdamConfig{.lr = kLr}),
+              mask_opt_(nn::AdamConfig{.lr = kMaskLr}) {}
   ApesStep(const ApesStep&) = delete;
   ApesStep& operator=(const ApesStep&) = delete;
 
@@ -133,10 +130,15 @@ class ApesStep {
     tape_.clear();
     auto& t = tape_;
     const ad::Var<Real> l0 = net_.high().forward(t, p.x);
-    const ad::Var<Real> kl = ad::masked_mean(
-        Categorical<kLatents>::kl(policy_detail::view(t, p.pi_logits), l0), p.valid);
-    ad::Var<Real> loss = kl * Real(kBeta0);
-    if constexpr (masked) loss = loss + net_.high().mask().entropy(t) * Real(kAlphaM);
+    const ad::Var<Real> kl =
+        algo::PriorDistillation::latent_kl<kLatents>(t, p.pi_logits, l0, p.valid);
+    const algo::PriorDistillation distillation{kBeta0, kAlphaM};
+    ad::Var<Real> loss;
+    if constexpr (masked) {
+      loss = distillation.loss(t, kl, net_.high().mask());
+    } else {
+      loss = distillation.loss(kl);
+    }
     t.backward(loss);
     return loss.value()(0, 0);
   }

@@ -4,6 +4,7 @@
 #include "apes/algo/stage1.hpp"
 #include "apes/algo/stage1_config.hpp"
 #include "apes/algo/critic.hpp"
+#include "apes/algo/objectives.hpp"
 #include "apes/algo/retrace.hpp"
 #include "apes/algo/sac.hpp"
 #include "apes/algo/stage2.hpp"

@@ -1,5 +1,6 @@
 // Layer core/: aliases, errors, random numbers.
 #pragma once
+#include "apes/core/clock.hpp"
 #include "apes/core/error.hpp"
 #include "apes/core/file.hpp"
 #include "apes/core/hash.hpp"

@@ -22,9 +22,11 @@
 #include <cstddef>
 #include <functional>
 #include <span>
+#include <string>
 #include <vector>
 
 #include "apes/algo/critic.hpp"
+#include "apes/algo/objectives/temperature.hpp"
 #include "apes/autodiff.hpp"
 #include "apes/core/error.hpp"
 #include "apes/core/math.hpp"
@@ -143,16 +145,11 @@ class Sac {
                 CriticConfig{.hidden = config_.hidden, .lr = config_.critic_lr, .tau = config_.tau},
                 rng),
         actor_opt_(nn::AdamConfig{.lr = config_.actor_lr}),
-        alpha_opt_(nn::AdamConfig{.lr = config_.alpha_lr}),
-        log_alpha_("log_alpha", Matrix<S>::Constant(1, 1, S(math::log(config_.initial_alpha)))),
+        temperature_(config_.initial_alpha, target_entropy_of(config_), config_.alpha_lr),
         replay_(config_.replay_capacity, obs_dim, action_dim) {
     check(config_.batch > 0, "Sac: batch must be positive");
     check(config_.gamma >= 0 && config_.gamma <= 1, "Sac: gamma must lie in [0, 1]");
-    check(config_.initial_alpha > 0, "Sac: initial_alpha must be positive");
-    target_entropy_ =
-        std::isnan(config_.target_entropy) ? -double(action_dim) : config_.target_entropy;
     actor_params_ = actor_.parameters();
-    alpha_params_ = {&log_alpha_};
     obs_row_.resize(1, obs_dim);
   }
 
@@ -161,8 +158,8 @@ class Sac {
   Sac& operator=(const Sac&) = delete;
 
   const SacConfig& config() const { return config_; }
-  double alpha() const { return math::exp(double(log_alpha_.value(0, 0))); }
-  double target_entropy() const { return target_entropy_; }
+  double alpha() const { return temperature_.alpha(); }
+  double target_entropy() const { return temperature_.target_entropy(); }
   nn::Mlp<S>& actor() { return actor_; }
   DoubleCritic<S>& critic() { return critic_; }
   const TransitionReplay<S>& replay() const { return replay_; }
@@ -249,9 +246,7 @@ class Sac {
     st.entropy = -mean_logp;
 
     // --- temperature: d/d log alpha of -log alpha (log pi + target entropy) ------------------
-    log_alpha_.grad(0, 0) = S(-(mean_logp + target_entropy_));
-    alpha_opt_.step(alpha_params_);
-    st.alpha = this->alpha();
+    st.alpha = temperature_.step(mean_logp, "SAC update " + std::to_string(updates_ + 1));
 
     critic_.update_targets();
     ++updates_;
@@ -309,14 +304,17 @@ class Sac {
 
  private:
 
+  static double target_entropy_of(const SacConfig& c) {
+    return std::isnan(c.target_entropy) ? -double(action_dim) : c.target_entropy;
+  }
+
   SacConfig config_;
-  double target_entropy_ = 0;
   Tanh dist_;
   nn::Mlp<S> actor_;
   DoubleCritic<S> critic_;
-  nn::Adam<S> actor_opt_, alpha_opt_;
-  nn::Parameter<S> log_alpha_;
-  nn::ParameterList<S> actor_params_, alpha_params_;
+  nn::Adam<S> actor_opt_;
+  Temperature<S> temperature_;
+  nn::ParameterList<S> actor_params_;
   TransitionReplay<S> replay_;
   ad::Tape<S> tape_;
   nn::MlpWorkspace<S> act_ws_, tgt_ws_;

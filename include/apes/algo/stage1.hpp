@@ -39,9 +39,11 @@
 #include <tuple>
 #include <vector>
 
+#include "apes/algo/objectives/distillation.hpp"
 #include "apes/algo/stage1_config.hpp"
 #include "apes/algo/training_state.hpp"
 #include "apes/autodiff.hpp"
+#include "apes/core/clock.hpp"
 #include "apes/core/error.hpp"
 #include "apes/core/math.hpp"
 #include "apes/core/rng.hpp"
@@ -236,14 +238,6 @@ class Stage1 {
     }
     return h;
   }
-  static double seconds_since(std::chrono::steady_clock::time_point t) {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
-  }
-  static nn::Adam<Real> adam(double lr) {
-    nn::AdamConfig a;
-    a.lr = lr;
-    return nn::Adam<Real>(a);
-  }
   ModuleConfig module(const std::vector<std::int64_t>& hidden, bool policy_low = false,
                       bool prior_low = false) const {
     ModuleConfig m;
@@ -264,8 +258,8 @@ class Stage1 {
     ModuleConfig low = module(config_.prior_hidden, false, true);
     high.scale_inputs = low.scale_inputs = config_.prior_input_scale == "layout";
     slot.net = typename Sl::Net(high, low, init, std::string(Sl::Method::name));
-    slot.opt = adam(config_.lr);
-    slot.mask_opt = adam(config_.mask_lr);
+    slot.opt = nn::Adam<Real>(nn::AdamConfig{.lr = config_.lr});
+    slot.mask_opt = nn::Adam<Real>(nn::AdamConfig{.lr = config_.mask_lr});
   }
   template <class Sl>
   void register_inputs(Sl&) {
@@ -320,7 +314,7 @@ class Stage1 {
     if constexpr (P::kl_level == KlLevel::z) {
       const MatrixR& x = input_of<typename P::high::igf>();
       const auto l0 = slot.net.high().forward(t, x);
-      kl = ad::masked_mean(Categorical<K>::kl(policy_detail::view(t, pi_logits_), l0), valid);
+      kl = algo::PriorDistillation::latent_kl<K>(t, pi_logits_, l0, valid);
     } else {
       std::vector<ad::Var<Real>> cols;
       if constexpr (requires { typename P::flat; }) {
@@ -335,14 +329,17 @@ class Stage1 {
         for (const MatrixR& u : uz_)
           cols.push_back(mixture_log_prob(mix.distribution(), l0, h0, policy_detail::view(t, u)));
       }
-      const auto cross = ad::row_sum(policy_detail::view(t, pi_weights_) * ad::concat_cols(cols));
-      kl = ad::masked_mean(policy_detail::view(t, pi_logp_weighted_) - cross, valid);
+      kl = algo::PriorDistillation::action_kl(t, pi_weights_, pi_logp_weighted_, cols, valid);
     }
     losses_.prior_kl[index] = kl.value()(0, 0);
     losses_.mask_entropy_log10[index] = slot.net.mask_entropy_log10();
-    ad::Var<Real> loss = kl * Real(config_.beta_0);
-    if constexpr (Sl::Net::attentive)
-      loss = loss + mask_of(slot.net).entropy(t) * Real(config_.alpha_m);
+    const algo::PriorDistillation distillation{config_.beta_0, config_.alpha_m};
+    ad::Var<Real> loss;
+    if constexpr (Sl::Net::attentive) {
+      loss = distillation.loss(t, kl, mask_of(slot.net));
+    } else {
+      loss = distillation.loss(kl);
+    }
     total = total.valid() ? total + loss : loss;
   }
 
@@ -511,7 +508,7 @@ Stage1<E, PolicySpec, Methods...>::Stage1(const Stage1Config& config)
     : config_(checked(config)),
       rng_(config.seed, 0),
       collect_rng_(config.seed, 1),
-      policy_opt_(adam(config.lr)),
+      policy_opt_(nn::AdamConfig{.lr = config.lr}),
       replay_(static_cast<std::size_t>(config.replay_capacity)),
       batch_(max_horizon(), config.target_action_clip) {
   if constexpr (requires { HighIgf::depth; })

@@ -50,11 +50,15 @@
 #include <vector>
 
 #include "apes/algo/critic.hpp"
+#include "apes/algo/objectives/action_kl.hpp"
+#include "apes/algo/objectives/latent_kl.hpp"
+#include "apes/algo/objectives/temperature.hpp"
 #include "apes/algo/retrace.hpp"
 #include "apes/algo/stage1_config.hpp"
 #include "apes/algo/stage2_config.hpp"
 #include "apes/algo/training_state.hpp"
 #include "apes/autodiff.hpp"
+#include "apes/core/clock.hpp"
 #include "apes/core/error.hpp"
 #include "apes/core/math.hpp"
 #include "apes/core/rng.hpp"
@@ -182,7 +186,7 @@ class Stage2 {
   std::int64_t episodes() const { return episodes_; }
   const data::EpisodeReplay<E>& replay() const { return replay_; }
   algo::DoubleCritic<Real>& critic() { return *critic_; }
-  double alpha() const { return math::exp(double(log_alpha_.value(0, 0))); }
+  double alpha() const { return temperature_.alpha(); }
   /// The trainable policy parameters (pi^H, plus pi^L or the flat pi when they are new).
   const nn::ParameterList<Real>& trainable() const { return trainable_; }
   Hier& policy() requires(!flat) { return pi_; }
@@ -298,14 +302,6 @@ class Stage2 {
     E env;
     env.set_task(task);
     return static_cast<std::size_t>(env.horizon());
-  }
-  static double seconds_since(std::chrono::steady_clock::time_point t) {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
-  }
-  static nn::Adam<Real> adam(double lr) {
-    nn::AdamConfig a;
-    a.lr = lr;
-    return nn::Adam<Real>(a);
   }
   static std::vector<Index> to_index(const std::vector<std::int64_t>& v) {
     return std::vector<Index>(v.begin(), v.end());
@@ -480,10 +476,8 @@ class Stage2 {
   PriorType prior_;
   std::optional<algo::DoubleCritic<Real>> critic_;
   nn::ParameterList<Real> trainable_;
-  nn::Adam<Real> pi_opt_, alpha_opt_;
-  nn::Parameter<Real> log_alpha_;
-  nn::ParameterList<Real> alpha_params_;
-  double target_entropy_ = 0;
+  nn::Adam<Real> pi_opt_;
+  algo::Temperature<Real> temperature_;  // SAC methods only (RecSac, HierRecSac)
   data::Episode<E> episode_, eval_episode_;
   std::vector<std::size_t> sample_;
   ad::Tape<Real> tape_;
@@ -543,9 +537,9 @@ void Stage2<E, PolicySpec, FlatSpec, M>::save_state(W& w) {
   w.add_parameters("pi", policy_parameters(), none);
   if constexpr (has_prior) w.add_parameters("prior", prior_.all_parameters(), none);
   w.add_parameters("critic", critic_parameters(), none);
-  w.add_parameters("log_alpha", alpha_params_, none);
+  w.add_parameters("log_alpha", temperature_.parameters(), none);
   algo::save_adam(w, "adam-pi", pi_opt_, trainable_, state);
-  algo::save_adam(w, "adam-alpha", alpha_opt_, alpha_params_, state);
+  algo::save_adam(w, "adam-alpha", temperature_.optimizer(), temperature_.parameters(), state);
   algo::save_adam(w, "adam-critic", critic_->optimizer(), critic_->parameters(), state);
   const auto replay = algo::replay_to_bytes(replay_);
   w.add_bytes("replay", replay);
@@ -564,9 +558,9 @@ void Stage2<E, PolicySpec, FlatSpec, M>::load_state(const C& ck) {
     ck.load_parameters("prior", prior);
   }
   ck.load_parameters("critic", q);
-  ck.load_parameters("log_alpha", alpha_params_);
+  ck.load_parameters("log_alpha", temperature_.parameters());
   algo::load_adam(ck, "adam-pi", pi_opt_, trainable_, state);
-  algo::load_adam(ck, "adam-alpha", alpha_opt_, alpha_params_, state);
+  algo::load_adam(ck, "adam-alpha", temperature_.optimizer(), temperature_.parameters(), state);
   algo::load_adam(ck, "adam-critic", critic_->optimizer(), critic_->parameters(), state);
   algo::replay_from_bytes(ck.read_bytes("replay"), replay_, "the saved replay");
   try {
@@ -608,8 +602,9 @@ Stage2<E, PolicySpec, FlatSpec, M>::Stage2(const Stage2Config& config, const typ
       collect_rng_(config.seed, 11),
       replay_(static_cast<std::size_t>(config.replay_capacity)),
       batch_(horizon_, config.action_clip, true),
-      pi_opt_(adam(config.pi_lr)),
-      alpha_opt_(adam(config.alpha_lr)) {
+      pi_opt_(nn::AdamConfig{.lr = config.pi_lr}),
+      temperature_(config.initial_alpha, config.target_entropy_per_dim * double(d),
+                   config.alpha_lr) {
   if constexpr (has_prior || reuse_low)
     check(stage1 != nullptr, std::string("method ") + std::string(M::name) +
                                  " reuses stage-1 modules: give the stage-1 run (--from)");
@@ -658,10 +653,6 @@ Stage2<E, PolicySpec, FlatSpec, M>::Stage2(const Stage2Config& config, const typ
   } else {
     trainable_ = pi_.all_parameters();
   }
-  log_alpha_ = nn::Parameter<Real>("log_alpha",
-                                   MatrixR::Constant(1, 1, Real(math::log(config.initial_alpha))));
-  alpha_params_ = {&log_alpha_};
-  target_entropy_ = config.target_entropy_per_dim * double(d);
   batch_.template add_input<HighIgf>();
   batch_.template add_input<LowIgf>();
   if constexpr (has_prior) register_prior_inputs();
@@ -1006,27 +997,18 @@ void Stage2<E, PolicySpec, FlatSpec, M>::policy_step(const Forward& f, const Mat
     // Q at each latent's (frozen) action: values only, the gradient flows through pi^H(z|x).
     critic_->latent_q(false, x, std::span<const MatrixR>(az_), lq_);
     qz_ = lq_[0].cwiseMin(lq_[1]);
-    const auto q = ad::softmax_rows(f.logits);
-    const auto logq = ad::log_softmax_rows(f.logits);
-    const auto expected_q = ad::masked_mean(ad::row_sum(q * policy_detail::view(t, qz_)), valid);
-    const auto kl_u = ad::masked_mean(ad::row_sum(q * logq), valid) + math::log(Real(K));
-    double w_u = config_.beta_u;
-    loss = -expected_q;
-    if constexpr (has_prior) {
-      const auto kl0 = ad::masked_mean(
-          Categorical<K>::kl(f.logits, policy_detail::view(t, prior_logits())), valid);
-      loss = loss + kl0 * Real(config_.beta_0);
-      losses_.kl_prior = kl0.value()(0, 0);
-    } else {
-      w_u += config_.beta_0;
-    }
-    loss = loss + kl_u * Real(w_u);
-    losses_.q_mean = expected_q.value()(0, 0);
-    losses_.kl_uniform = kl_u.value()(0, 0);
+    const MatrixR* prior = nullptr;
+    if constexpr (has_prior) prior = &prior_logits();
+    const auto v = algo::LatentKl<K>{config_.beta_0, config_.beta_u}(t, f.logits, qz_, prior, valid);
+    loss = v.loss;
+    losses_.q_mean = v.q_mean;
+    losses_.kl_uniform = v.kl_uniform;
+    if constexpr (has_prior) losses_.kl_prior = v.kl_prior;
   } else {
     // Action level: reparameterised a_z, exact mixture densities.
     const Real alpha = Real(this->alpha());
     const Tanh& dist = distribution();
+    const algo::ActionKl objective{config_.beta_0, config_.beta_u, d};
     std::vector<ad::Var<Real>> terms, logps, qs, logp0s;
     [[maybe_unused]] ad::Var<Real> l0, h0m, h0s;
     if constexpr (has_prior) prior_forward(l0, h0m, h0s);
@@ -1053,48 +1035,38 @@ void Stage2<E, PolicySpec, FlatSpec, M>::policy_step(const Forward& f, const Mat
       }
       ad::Var<Real> term;
       if constexpr (sac) {
-        term = qmin - logp * alpha;
+        term = algo::Temperature<Real>::term(qmin, logp, alpha);
+      } else if constexpr (has_prior) {
+        const auto logp0 = prior_log_prob(l0, h0m, h0s, u);
+        term = objective.term(qmin, logp, &logp0);
+        logp0s.push_back(logp0);
       } else {
-        const auto kl_u = logp + Real(double(d) * std::numbers::ln2);
-        term = qmin - kl_u * Real(config_.beta_u);
-        if constexpr (has_prior) {
-          const auto logp0 = prior_log_prob(l0, h0m, h0s, u);
-          term = term - (logp - logp0) * Real(config_.beta_0);
-          logp0s.push_back(logp0);
-        }
+        term = objective.term(qmin, logp, nullptr);
       }
       terms.push_back(term);
       logps.push_back(logp);
       qs.push_back(qmin);
     }
-    ad::Var<Real> objective, mean_logp, mean_q, mean_logp0;
+    ad::Var<Real> total, mean_logp, mean_q, mean_logp0;
     if constexpr (flat) {
-      objective = ad::masked_mean(terms[0], valid);
+      total = ad::masked_mean(terms[0], valid);
       mean_logp = ad::masked_mean(logps[0], valid);
       mean_q = ad::masked_mean(qs[0], valid);
     } else {
       const auto q = ad::softmax_rows(f.logits);
-      objective = ad::masked_mean(ad::row_sum(q * ad::concat_cols(terms)), valid);
+      total = ad::masked_mean(ad::row_sum(q * ad::concat_cols(terms)), valid);
       const auto qd = policy_detail::view(t, weights_);
       mean_logp = ad::masked_mean(ad::row_sum(qd * ad::concat_cols(logps)), valid);
       mean_q = ad::masked_mean(ad::row_sum(qd * ad::concat_cols(qs)), valid);
       if constexpr (has_prior)
         mean_logp0 = ad::masked_mean(ad::row_sum(qd * ad::concat_cols(logp0s)), valid);
     }
-    loss = -objective;
+    loss = -total;
     const double lp = mean_logp.value()(0, 0);
     losses_.q_mean = mean_q.value()(0, 0);
-    losses_.kl_uniform = lp + double(d) * std::numbers::ln2;
+    losses_.kl_uniform = objective.kl_uniform(lp);
     if constexpr (has_prior) losses_.kl_prior = lp - mean_logp0.value()(0, 0);
-    if constexpr (sac) {
-      log_alpha_.grad(0, 0) = Real(-(lp + target_entropy_));
-      algo::check_finite("temperature",
-                         {{"log alpha", double(log_alpha_.value(0, 0))},
-                          {"gradient", double(log_alpha_.grad(0, 0))}},
-                         step_name());
-      alpha_opt_.step(alpha_params_);
-      losses_.alpha = this->alpha();
-    }
+    if constexpr (sac) losses_.alpha = temperature_.step(lp, step_name());
   }
   t.backward(loss);
   const double norm = config_.grad_clip > 0 ? nn::clip_grad_norm(trainable_, config_.grad_clip)

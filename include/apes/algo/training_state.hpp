@@ -11,8 +11,8 @@
 //
 // The pieces here: an Rng's state as JSON, an Adam optimiser's moments as a parameter entry (its
 // step count goes into the trainer's JSON), a whole-episode replay as little-endian bytes, and
-// check_finite, which stops training with an apes::Error naming the module, the loss and the
-// step when a loss or a gradient norm is not finite.
+// (from algo/fault.hpp) check_finite, which stops training with an apes::Error naming the module,
+// the loss and the step when a loss or a gradient norm is not finite.
 #pragma once
 
 #include <array>
@@ -31,6 +31,7 @@
 #include <utility>
 #include <vector>
 
+#include "apes/algo/fault.hpp"
 #include "apes/core/error.hpp"
 #include "apes/core/rng.hpp"
 #include "apes/core/types.hpp"
@@ -57,30 +58,6 @@ concept StateReader = requires(const C& c, std::string_view name, nn::ParameterL
   { c.read_json(name) } -> std::convertible_to<nlohmann::json>;
   { c.read_bytes(name) } -> std::convertible_to<std::vector<std::uint8_t>>;
 };
-
-// --- numerical faults ---------------------------------------------------------------------------
-
-/// Throws apes::Error unless every value is finite: "numerical fault in <module>: <name> = <value>,
-/// ... at <step>; training stopped". `values` are the module's losses and its gradient norm.
-inline void check_finite(std::string_view module,
-                         std::initializer_list<std::pair<std::string_view, double>> values,
-                         std::string_view step) {
-  bool ok = true;
-  for (const auto& v : values) ok = ok && std::isfinite(v.second);
-  if (ok) return;
-  std::string what = "numerical fault in ";
-  what.append(module).append(": ");
-  bool first = true;
-  for (const auto& [name, value] : values) {
-    if (!first) what.append(", ");
-    first = false;
-    char text[32];
-    std::snprintf(text, sizeof text, "%.6g", value);  // nan, inf, -inf for the faults
-    what.append(name).append(" = ").append(text);
-  }
-  what.append(" at ").append(step).append("; training stopped");
-  throw Error(what, module);
-}
 
 // --- exact numbers ------------------------------------------------------------------------------
 
