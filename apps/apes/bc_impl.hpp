@@ -233,6 +233,14 @@ int run_bc_on(const BcOptions& o) {
   result["expert_return_mean"] = r.expert_return_mean;
   result["expert_success_rate"] = r.expert_success_rate;
   result["random_return_mean"] = r.random_return_mean;
+  nlohmann::json per_task = nlohmann::json::array();
+  for (const auto& t : r.source_tasks)
+    per_task.push_back({{"task", t.task},
+                        {"policy_return_mean", t.policy_return_mean},
+                        {"policy_success_rate", t.policy_success_rate},
+                        {"expert_return_mean", t.expert_return_mean},
+                        {"expert_success_rate", t.expert_success_rate}});
+  result["source_tasks"] = per_task;
   result["final_nll"] = r.final_nll;
   result["updates"] = r.updates;
   result["episodes"] = r.episodes;
@@ -277,6 +285,18 @@ int run_bc_on(const BcOptions& o) {
   for (const auto& [kind, share] : result["attention"]["probability_by_kind"].items())
     std::printf(" %s %.1f%%", kind.c_str(), 100 * share.template get<double>());
   std::printf("\n");
+  io::Table tasks({{"source task", 0},
+                   {"clone return", 3},
+                   {"clone success", 2},
+                   {"expert return", 3},
+                   {"expert success", 2}});
+  for (const auto& t : r.source_tasks)
+    tasks.add_row({t.task, t.policy_return_mean, t.policy_success_rate, t.expert_return_mean,
+                   t.expert_success_rate});
+  std::printf("\nthe deterministic clone on each source task (%lld episode%s each):\n",
+              static_cast<long long>(cfg.eval_episodes_per_task),
+              cfg.eval_episodes_per_task == 1 ? "" : "s");
+  tasks.print(std::cout);
   std::printf("\npolicy return %.3f (success %.3f) | expert %.3f | random %.3f | ratio %.3f\n",
               r.policy_return_mean, r.policy_success_rate, r.expert_return_mean,
               r.random_return_mean,

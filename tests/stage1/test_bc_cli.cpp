@@ -10,6 +10,7 @@
 #include <string>
 
 #include "../support/run_cli.hpp"
+#include "apes/env/corridor_maze.hpp"
 
 #ifdef APES_CLI
 namespace {
@@ -44,6 +45,19 @@ TEST_CASE("apes bc on the smoke preset writes its config, checkpoint, result and
   CHECK(res.at("expert_return_mean") == 4.0);
   CHECK(res.contains("policy_return_mean"));
   CHECK(res.contains("policy_success_rate"));
+  // Per source task: the clone and the expert, whose means are the overall ones (one episode each).
+  const auto& tasks = res.at("source_tasks");
+  REQUIRE(tasks.size() == apes::CorridorMaze<>::source_tasks().size());
+  double clone = 0, expert = 0;
+  for (const auto& t : tasks) {
+    CHECK(t.at("task").get<std::string>().rfind("source-", 0) == 0);
+    CHECK(t.at("expert_success_rate") == 1.0);
+    clone += t.at("policy_return_mean").get<double>() / double(tasks.size());
+    expert += t.at("expert_return_mean").get<double>() / double(tasks.size());
+  }
+  CHECK(clone == Approx(res.at("policy_return_mean").get<double>()));
+  CHECK(expert == Approx(4.0));
+  CHECK(r.out.find("the deterministic clone on each source task") != std::string::npos);
   const auto att = read(dir / "attention.json");
   REQUIRE(att.at("dims").size() == 140);
   CHECK(att.at("dims")[0].at("kind") == "observation");

@@ -91,8 +91,18 @@ struct Stage1PriorResult {
   double mask_entropy_log10 = 0;  // H(m) in log10 units (Table 4)
 };
 
+/// The deterministic clone and the expert on one source task (eval_episodes_per_task episodes).
+struct Stage1TaskResult {
+  std::string task;  // E::task_name(task) when the environment has one, else "source-<id>"
+  double policy_return_mean = 0;
+  double policy_success_rate = 0;
+  double expert_return_mean = 0;
+  double expert_success_rate = 0;
+};
+
 struct Stage1Result {
   std::vector<Stage1PriorResult> priors;
+  std::vector<Stage1TaskResult> source_tasks;  // per source task, in E::source_tasks() order
   double policy_return_mean = 0;  // deterministic pi on the source tasks
   double policy_success_rate = 0;
   double expert_return_mean = 0;
@@ -613,11 +623,24 @@ Stage1<E, PolicySpec, Methods...>::evaluate() {
   ReturnStats pol, expert, rnd;
   Rng roll(config_.seed, 4);
   for (const auto& task : E::source_tasks()) {
+    ReturnStats task_pol, task_expert;
     for (std::int64_t e = 0; e < config_.eval_episodes_per_task; ++e) {
-      pol.add(run_episode(task, Mode::deterministic, roll, nullptr));
-      expert.add(run_episode(task, Mode::expert, roll, nullptr));
+      const RolloutResult p = run_episode(task, Mode::deterministic, roll, nullptr);
+      const RolloutResult x = run_episode(task, Mode::expert, roll, nullptr);
+      pol.add(p);
+      task_pol.add(p);
+      expert.add(x);
+      task_expert.add(x);
       rnd.add(run_episode(task, Mode::random, roll, nullptr));
     }
+    std::string name;
+    if constexpr (requires { E::task_name(task); }) {
+      name = E::task_name(task);
+    } else {
+      name = "source-" + std::to_string(static_cast<std::size_t>(task.id));
+    }
+    r.source_tasks.push_back({std::move(name), task_pol.mean(), task_pol.success_rate(),
+                              task_expert.mean(), task_expert.success_rate()});
   }
   r.policy_return_mean = pol.mean();
   r.policy_success_rate = pol.success_rate();
