@@ -54,6 +54,9 @@ void setup_bc(CLI::App& app, Outcome& outcome) {
   cmd->add_option("--config", opt->config,
                   "JSON file overlaid on the preset (strict keys; see DIR/config.json)");
   cmd->add_option("--set", opt->overrides, "Override one key: --set lr=1e-3 (repeatable)");
+  cmd->add_option("--env-set", opt->env_sets,
+                  "Set one of the environment's settings: --env-set expert_noise=0.2 (stack; "
+                  "repeatable; recorded in DIR/env.json)");
   cmd->add_flag("--resume", opt->resume,
                 "Continue the interrupted run in DIR from its last training state (give the "
                 "run's original options; the result is bit-identical to an uninterrupted run)");
@@ -68,6 +71,7 @@ void setup_bc(CLI::App& app, Outcome& outcome) {
       "  apes bc --env corridor --preset quick --seed 0 --out runs/bc-quick\n"
       "  apes bc --env corridor --preset smoke --out /tmp/bc --set episodes=64\n"
       "  apes bc --env stack --preset quick --seed 0 --out runs/bc-stack\n"
+      "  apes bc --env stack --preset quick --out runs/bc-stack-02 --env-set expert_noise=0.2\n"
       "  apes bc --env corridor --preset quick --seed 0 --out runs/bc-quick --resume\n"
       "Writes DIR/config.json, DIR/state/, DIR/checkpoint/, DIR/attention.json and, last,\n"
       "DIR/result.json.");

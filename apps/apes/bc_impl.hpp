@@ -145,10 +145,12 @@ int run_bc_on(const BcOptions& o) {
   const std::filesystem::path dir(o.out);
   // The trainer is built from the command's config either way (same initial weights); a resumed
   // run then replaces its whole state with the saved one.
-  auto trainer = std::make_unique<Trainer>(cfg);
+  // E's own settings (the Stack expert's noise, ...; --env-set): DIR/env.json, checked like
+  // config.json. The trainer copies this environment for every episode.
+  const E environment = EnvironmentSettings<E>::make(o.env_sets, o.env);
+  const nlohmann::json settings = EnvironmentSettings<E>::json(environment);
+  auto trainer = std::make_unique<Trainer>(cfg, environment);
   Output output = Output::open(dir, RunKind::stage1, o.resume, o.overwrite);
-  // E's own settings (the Stack expert's noise, ...): DIR/env.json, checked like config.json.
-  const nlohmann::json settings = env_settings<E>();
   StopMessage stop;
   if (o.resume) {
     check_same_config(dir, cfg);

@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 #include "apes/env.hpp"
@@ -77,13 +78,28 @@ decltype(auto) with_environment(std::string_view name, F&& f) {
 template <class E>
 inline constexpr bool kNamedSourceTasks = false;
 
-/// The settings of environment E that its default construction fixes and that change what a
-/// stage-1 run learns from (the Stack expert's action noise, ...): `apes bc` writes them to
-/// DIR/env.json (checked by --resume) and to result.json as "env_settings". Nothing (null: no
-/// file, no key) by default; the Stack domain's are in stack_cli.hpp.
+/// Environment E as a run uses it: its defaults with `apes bc/transfer --env-set KEY=VALUE`
+/// over them, and the settings a run records (DIR/env.json, checked by --resume, and result.json's
+/// "env_settings"; null: no file, no key). The trainers copy the environment they are given for
+/// every episode, so these settings reach training. An environment without settings (the primary
+/// template) refuses any --env-set; the Stack domain's are in stack_cli.hpp.
 template <class E>
-inline nlohmann::json env_settings() {
-  return nullptr;
+struct EnvironmentSettings {
+  static E make(const std::vector<std::string>& sets, std::string_view env_name) {
+    if (!sets.empty())
+      throw UsageError("--env-set " + sets.front() + ": environment '" + std::string(env_name) +
+                       "' has no settings to set (only stack has)");
+    return E();
+  }
+  static nlohmann::json json(const E&) { return nullptr; }
+};
+
+/// Splits an --env-set item "KEY=VALUE" (a usage error otherwise).
+inline std::pair<std::string, std::string> split_env_set(const std::string& item) {
+  const std::size_t eq = item.find('=');
+  if (eq == std::string::npos || eq == 0 || eq + 1 == item.size())
+    throw UsageError("--env-set " + item + ": give KEY=VALUE");
+  return {item.substr(0, eq), item.substr(eq + 1)};
 }
 
 /// The task names environment E accepts; the first is the default.

@@ -21,6 +21,7 @@ struct BcOptions {
   std::string out;
   std::string config;
   std::vector<std::string> overrides;
+  std::vector<std::string> env_sets;  // --env-set KEY=VALUE: the environment's settings
   bool resume = false;          // continue the interrupted run in o.out (resume.hpp)
   bool overwrite = false;       // replace the stage-1 run in o.out (output.hpp)
   std::int64_t inject_nan = 0;  // testing: poison a prior after the checkpoint at this update
@@ -87,6 +88,7 @@ struct TransferOptions {
   std::string out;
   std::string config;
   std::vector<std::string> overrides;
+  std::vector<std::string> env_sets;   // --env-set KEY=VALUE: the environment's settings
   bool pretrained_high_level = false;  // Table 5: pi^H starts from stage 1's
   bool quiet_table = false;            // `apes run` prints one table for all methods
   bool resume = false;                 // continue the interrupted run in o.out (resume.hpp)

@@ -86,6 +86,9 @@ void setup_transfer(CLI::App& app, Outcome& outcome) {
                 "Start pi^H from the stage-1 run's pi^H and train it (Table 5, covariate shift)");
   cmd->add_option("--config", opt->config, "JSON file overlaid on the preset (strict keys)");
   cmd->add_option("--set", opt->overrides, "Override one key: --set q_lr=1e-4 (repeatable)");
+  cmd->add_option("--env-set", opt->env_sets,
+                  "Set one of the environment's settings: --env-set friction=0.8 (stack; "
+                  "repeatable; recorded in DIR/run.json)");
   cmd->add_flag("--resume", opt->resume,
                 "Continue the interrupted run in DIR from its last training state (give the "
                 "run's original options; the result is bit-identical to an uninterrupted run)");

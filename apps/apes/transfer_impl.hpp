@@ -250,17 +250,22 @@ nlohmann::json transfer_on(const TransferOptions& o) {
   }
   const std::filesystem::path dir(o.out);
   const io::CheckpointKind state_kind{"apes.stage2-state", 1, o.env};
-  const nlohmann::json run_info = {
+  // The environment the trainer copies for every episode: E's defaults and --env-set.
+  const E environment = EnvironmentSettings<E>::make(o.env_sets, o.env);
+  nlohmann::json run_info = {
       {"method", o.method},
       {"env", o.env},
       {"task", o.task},
       {"from", needs_stage1 ? o.from : std::string()},
       {"from_checkpoint",
        needs_stage1 ? transfer_detail::stage1_fingerprint(o.from) : std::string()}};
+  // Recorded (and checked by --resume) when given; a run on the defaults keeps the run file it
+  // had before --env-set existed.
+  if (!o.env_sets.empty()) run_info["env_settings"] = EnvironmentSettings<E>::json(environment);
   // The trainer is built from the command's options either way (the same construction); a
   // resumed run then replaces its whole state with the saved one.
   methods::Transfer<E, M, D> trainer(cfg, E::transfer_task(o.task),
-                                     needs_stage1 ? &modules : nullptr);
+                                     needs_stage1 ? &modules : nullptr, environment);
   // The files the method loaded were checked as it loaded them; the rest of the run too.
   if (needs_stage1) verify_checksums(o.from, "--from");
   from_lock = FolderLock();

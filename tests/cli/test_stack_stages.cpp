@@ -74,6 +74,52 @@ TEST_CASE("apes bc --env stack writes a stage-1 run of depth 5 with every prior"
   fs::remove_all(again);
 }
 
+TEST_CASE("apes bc/transfer --env-set: the environment's settings reach training and are recorded") {
+  // The paper's expert noise: other demonstrations, so another clone, and the run says so.
+  const auto noisy = stack_stages_scratch("bc-noise");
+  const auto r = cli(kBc + quoted(noisy) + " --env-set expert_noise=0.2 --env-set substeps=15");
+  INFO(r.out);
+  REQUIRE(r.code == 0);
+  const auto res = read_json(noisy / "result.json");
+  CHECK(res.at("env_settings").at("expert_noise").get<double>() == 0.2);
+  CHECK(read_json(noisy / "env.json") == res.at("env_settings"));
+  const auto plain = read_json(stack_stages_bc_run() / "result.json");
+  CHECK(res.at("priors") != plain.at("priors"));
+  // --resume with other settings is refused, with the run left as it was.
+  const auto before = file_bytes(noisy / "result.json");
+  const auto again = cli(kBc + quoted(noisy) + " --resume");
+  CHECK(again.code == 2);
+  CHECK(has(again.out, "env.json"));
+  CHECK(file_bytes(noisy / "result.json") == before);
+  // Stage 2 takes them too (recorded in run.json only when given).
+  const auto t = stack_stages_scratch("transfer-friction");
+  const auto tr = cli(kTransfer + "--method rec-sac --seed 1 --env-set friction=0.8 --out " +
+                      quoted(t));
+  INFO(tr.out);
+  REQUIRE(tr.code == 0);
+  CHECK(read_json(t / "run.json").at("env_settings").at("friction").get<double>() == 0.8);
+  // Bad settings: a usage error naming the problem, and nothing written.
+  const auto bad = stack_stages_scratch("bc-bad");
+  for (const std::string& item :
+       {std::string("tube=3"), std::string("expert_noise=-1"), std::string("substeps=2.5"),
+        std::string("friction=abc"), std::string("expert_noise")}) {
+    const auto b = cli(kBc + quoted(bad) + " --env-set " + item);
+    INFO(item << ": " << b.out);
+    CHECK(b.code == 2);
+    CHECK(has(b.out, "--env-set"));
+    CHECK(!fs::exists(bad / "config.json"));
+  }
+  CHECK(has(cli(kBc + quoted(bad) + " --env-set tube=3").out, "valid settings: expert_noise"));
+  const auto corridor = cli("bc --env corridor --preset smoke --out " + quoted(bad) +
+                            " --env-set expert_noise=0.2");
+  CHECK(corridor.code == 2);
+  CHECK(has(corridor.out, "has no settings"));
+  CHECK(!fs::exists(bad / "config.json"));
+  fs::remove_all(noisy);
+  fs::remove_all(t);
+  fs::remove_all(bad);
+}
+
 TEST_CASE("apes run --env stack does both stages on blocks-4 beside the paper's Stack column") {
   const auto dir = stack_stages_scratch("run");
   const auto r =

@@ -37,6 +37,7 @@
 #include <string>
 #include <string_view>
 #include <tuple>
+#include <utility>
 #include <vector>
 
 #include "apes/algo/objectives/distillation.hpp"
@@ -123,7 +124,7 @@ struct MaskValue {
 };
 
 template <class E, class PolicySpec, Stage1Method... Methods>
-requires TaskEnvironment<E> && ExpertEnvironment<E> && std::default_initializable<E>
+requires TaskEnvironment<E> && ExpertEnvironment<E> && std::copy_constructible<E>
 class Stage1 {
  public:
   using Policy = HierarchicalPolicy<PolicySpec, E, Real>;
@@ -137,7 +138,9 @@ class Stage1 {
   using Callback = std::function<void(const Stage1Progress&)>;
   using Checkpoint = std::function<void()>;
 
-  explicit Stage1(const Stage1Config& config);
+  /// `environment` is copied for every episode (then set to the episode's task): settings given
+  /// to its constructor reach training. E need not be default-constructible when one is given.
+  explicit Stage1(const Stage1Config& config, E environment = E());
   Stage1(const Stage1&) = delete;
   Stage1& operator=(const Stage1&) = delete;
   ~Stage1();
@@ -239,10 +242,10 @@ class Stage1 {
           "Stage1Config: counts must be positive");
     return c;
   }
-  static std::size_t max_horizon() {
+  static std::size_t max_horizon(const E& prototype) {
     std::size_t h = 0;
     for (const auto& task : E::source_tasks()) {
-      E env;
+      E env = prototype;
       env.set_task(task);
       h = std::max<std::size_t>(h, static_cast<std::size_t>(env.horizon()));
     }
@@ -440,6 +443,7 @@ class Stage1 {
   }
 
   Stage1Config config_;
+  E environment_;  // copied for every episode
   Rng rng_;
   Rng collect_rng_;
   Policy policy_;
@@ -468,11 +472,11 @@ class Stage1 {
 // out: the build instantiates them once for io's checkpoint types (apps/trainers/state.hpp).
 
 template <class E, class PolicySpec, Stage1Method... Methods>
-requires TaskEnvironment<E> && ExpertEnvironment<E> && std::default_initializable<E>
+requires TaskEnvironment<E> && ExpertEnvironment<E> && std::copy_constructible<E>
 Stage1<E, PolicySpec, Methods...>::~Stage1() = default;
 
 template <class E, class PolicySpec, Stage1Method... Methods>
-requires TaskEnvironment<E> && ExpertEnvironment<E> && std::default_initializable<E>
+requires TaskEnvironment<E> && ExpertEnvironment<E> && std::copy_constructible<E>
 template <algo::StateWriter W>
 void Stage1<E, PolicySpec, Methods...>::save_state(W& w) {
   nlohmann::json state = {{"updates", updates_},
@@ -490,7 +494,7 @@ void Stage1<E, PolicySpec, Methods...>::save_state(W& w) {
 }
 
 template <class E, class PolicySpec, Stage1Method... Methods>
-requires TaskEnvironment<E> && ExpertEnvironment<E> && std::default_initializable<E>
+requires TaskEnvironment<E> && ExpertEnvironment<E> && std::copy_constructible<E>
 template <algo::StateReader C>
 void Stage1<E, PolicySpec, Methods...>::load_state(const C& ck) {
   const nlohmann::json state = ck.read_json("state");
@@ -513,14 +517,15 @@ void Stage1<E, PolicySpec, Methods...>::load_state(const C& ck) {
 }
 
 template <class E, class PolicySpec, Stage1Method... Methods>
-requires TaskEnvironment<E> && ExpertEnvironment<E> && std::default_initializable<E>
-Stage1<E, PolicySpec, Methods...>::Stage1(const Stage1Config& config)
+requires TaskEnvironment<E> && ExpertEnvironment<E> && std::copy_constructible<E>
+Stage1<E, PolicySpec, Methods...>::Stage1(const Stage1Config& config, E environment)
     : config_(checked(config)),
+      environment_(std::move(environment)),
       rng_(config.seed, 0),
       collect_rng_(config.seed, 1),
       policy_opt_(nn::AdamConfig{.lr = config.lr}),
       replay_(static_cast<std::size_t>(config.replay_capacity)),
-      batch_(max_horizon(), config.target_action_clip) {
+      batch_(max_horizon(environment_), config.target_action_clip) {
   if constexpr (requires { HighIgf::depth; })
     check(config.high_depth == static_cast<std::int64_t>(HighIgf::depth),
           "Stage1Config: high_depth " + std::to_string(config.high_depth) +
@@ -531,11 +536,11 @@ Stage1<E, PolicySpec, Methods...>::Stage1(const Stage1Config& config)
   batch_.template add_input<HighIgf>();
   batch_.template add_input<LowIgf>();
   std::apply([&](auto&... slot) { (register_inputs(slot), ...); }, priors_);
-  episode_.reserve(max_horizon());
+  episode_.reserve(max_horizon(environment_));
 }
 
 template <class E, class PolicySpec, Stage1Method... Methods>
-requires TaskEnvironment<E> && ExpertEnvironment<E> && std::default_initializable<E>
+requires TaskEnvironment<E> && ExpertEnvironment<E> && std::copy_constructible<E>
 void Stage1<E, PolicySpec, Methods...>::collect(std::int64_t n) {
   const auto tasks = E::source_tasks();
   for (std::int64_t i = 0; i < n; ++i) {
@@ -547,7 +552,7 @@ void Stage1<E, PolicySpec, Methods...>::collect(std::int64_t n) {
 }
 
 template <class E, class PolicySpec, Stage1Method... Methods>
-requires TaskEnvironment<E> && ExpertEnvironment<E> && std::default_initializable<E>
+requires TaskEnvironment<E> && ExpertEnvironment<E> && std::copy_constructible<E>
 const Stage1Losses& Stage1<E, PolicySpec, Methods...>::update() {
   sample_.resize(static_cast<std::size_t>(config_.batch_episodes));
   replay_.sample(sample_, rng_);
@@ -559,7 +564,7 @@ const Stage1Losses& Stage1<E, PolicySpec, Methods...>::update() {
 }
 
 template <class E, class PolicySpec, Stage1Method... Methods>
-requires TaskEnvironment<E> && ExpertEnvironment<E> && std::default_initializable<E>
+requires TaskEnvironment<E> && ExpertEnvironment<E> && std::copy_constructible<E>
 void Stage1<E, PolicySpec, Methods...>::train(const Callback& callback,
                                               const Checkpoint& checkpoint) {
   const auto start = std::chrono::steady_clock::now();
@@ -592,7 +597,7 @@ void Stage1<E, PolicySpec, Methods...>::train(const Callback& callback,
 }
 
 template <class E, class PolicySpec, Stage1Method... Methods>
-requires TaskEnvironment<E> && ExpertEnvironment<E> && std::default_initializable<E> Stage1Result
+requires TaskEnvironment<E> && ExpertEnvironment<E> && std::copy_constructible<E> Stage1Result
 Stage1<E, PolicySpec, Methods...>::evaluate() {
   Stage1Result r;
   const std::size_t n =
@@ -654,10 +659,10 @@ Stage1<E, PolicySpec, Methods...>::evaluate() {
 }
 
 template <class E, class PolicySpec, Stage1Method... Methods>
-requires TaskEnvironment<E> && ExpertEnvironment<E> && std::default_initializable<E> RolloutResult
+requires TaskEnvironment<E> && ExpertEnvironment<E> && std::copy_constructible<E> RolloutResult
 Stage1<E, PolicySpec, Methods...>::run_episode(const typename E::Task& task, Mode mode, Rng& rng,
                                                data::Episode<E>* record) {
-  E env;
+  E env = environment_;
   env.set_task(task);
   data::Episode<E>& ep = record ? *record : scratch_;
   ep.clear();
@@ -698,7 +703,7 @@ Stage1<E, PolicySpec, Methods...>::run_episode(const typename E::Task& task, Mod
 }
 
 template <class E, class PolicySpec, Stage1Method... Methods>
-requires TaskEnvironment<E> && ExpertEnvironment<E> && std::default_initializable<E>
+requires TaskEnvironment<E> && ExpertEnvironment<E> && std::copy_constructible<E>
 auto Stage1<E, PolicySpec, Methods...>::policy_action(const data::Episode<E>& ep,
                                                       bool deterministic, Rng& rng) -> Action {
   const std::size_t t = ep.actions.size();
@@ -715,7 +720,7 @@ auto Stage1<E, PolicySpec, Methods...>::policy_action(const data::Episode<E>& ep
 }
 
 template <class E, class PolicySpec, Stage1Method... Methods>
-requires TaskEnvironment<E> && ExpertEnvironment<E> && std::default_initializable<E>
+requires TaskEnvironment<E> && ExpertEnvironment<E> && std::copy_constructible<E>
 void Stage1<E, PolicySpec, Methods...>::policy_pass(bool train, Rng& rng) {
   const MatrixR& valid = batch_.valid();
   const Index n = batch_.rows();
@@ -773,7 +778,7 @@ void Stage1<E, PolicySpec, Methods...>::policy_pass(bool train, Rng& rng) {
 }
 
 template <class E, class PolicySpec, Stage1Method... Methods>
-requires TaskEnvironment<E> && ExpertEnvironment<E> && std::default_initializable<E>
+requires TaskEnvironment<E> && ExpertEnvironment<E> && std::copy_constructible<E>
 void Stage1<E, PolicySpec, Methods...>::sample_policy_actions(Rng& rng) {
   const Index n = pi_logits_.rows();
   const Tanh& dist = policy_.distribution();
@@ -793,7 +798,7 @@ void Stage1<E, PolicySpec, Methods...>::sample_policy_actions(Rng& rng) {
 }
 
 template <class E, class PolicySpec, Stage1Method... Methods>
-requires TaskEnvironment<E> && ExpertEnvironment<E> && std::default_initializable<E>
+requires TaskEnvironment<E> && ExpertEnvironment<E> && std::copy_constructible<E>
 void Stage1<E, PolicySpec, Methods...>::prior_pass(bool train, Rng& rng) {
   if constexpr (any_action_level) sample_policy_actions(rng);
   prior_tape_.clear();

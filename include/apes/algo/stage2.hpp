@@ -144,7 +144,7 @@ struct Stage2Result {
 };
 
 template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
-requires TaskEnvironment<E> && std::default_initializable<E>
+requires TaskEnvironment<E> && std::copy_constructible<E>
 class Stage2 {
  public:
   static constexpr bool flat = M::flat_policy;
@@ -172,8 +172,10 @@ class Stage2 {
                 "RecSAC's flat policy sees pi^H's input (x_k)");
 
   /// `stage1` is needed when the method reuses stage-1 modules (a prior or pi^L); else ignored.
+  /// `environment` is copied for every episode (then set to `task`): settings given to its
+  /// constructor reach training. E need not be default-constructible when one is given.
   Stage2(const Stage2Config& config, const typename E::Task& task,
-         const Stage1Modules* stage1 = nullptr);
+         const Stage1Modules* stage1 = nullptr, E environment = E());
 
   Stage2(const Stage2&) = delete;
   Stage2& operator=(const Stage2&) = delete;
@@ -200,7 +202,7 @@ class Stage2 {
   /// returns its return. Calls `after_step()` after every env step (used by train()).
   template <class AfterStep>
   double collect_episode(AfterStep&& after_step) {
-    E env;
+    E env = environment_;
     env.set_task(task_);
     data::Episode<E>& ep = episode_;
     ep.clear();
@@ -298,8 +300,8 @@ class Stage2 {
     check(c.initial_alpha > 0, "Stage2Config: initial_alpha must be positive");
     return c;
   }
-  static std::size_t horizon_of(const typename E::Task& task) {
-    E env;
+  static std::size_t horizon_of(const E& prototype, const typename E::Task& task) {
+    E env = prototype;
     env.set_task(task);
     return static_cast<std::size_t>(env.horizon());
   }
@@ -466,6 +468,7 @@ class Stage2 {
   using PriorType = typename prior_type<has_prior>::type;
 
   Stage2Config config_;
+  E environment_;  // copied for every episode
   typename E::Task task_;
   std::size_t horizon_;
   Rng rng_, collect_rng_;
@@ -516,11 +519,11 @@ class Stage2 {
 // out: the build instantiates them once for io's checkpoint types (apps/trainers/state.hpp).
 
 template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
-requires TaskEnvironment<E> && std::default_initializable<E>
+requires TaskEnvironment<E> && std::copy_constructible<E>
 Stage2<E, PolicySpec, FlatSpec, M>::~Stage2() = default;
 
 template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
-requires TaskEnvironment<E> && std::default_initializable<E>
+requires TaskEnvironment<E> && std::copy_constructible<E>
 template <algo::StateWriter W>
 void Stage2<E, PolicySpec, FlatSpec, M>::save_state(W& w) {
   nlohmann::json state = {
@@ -547,7 +550,7 @@ void Stage2<E, PolicySpec, FlatSpec, M>::save_state(W& w) {
 }
 
 template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
-requires TaskEnvironment<E> && std::default_initializable<E>
+requires TaskEnvironment<E> && std::copy_constructible<E>
 template <algo::StateReader C>
 void Stage2<E, PolicySpec, FlatSpec, M>::load_state(const C& ck) {
   const nlohmann::json state = ck.read_json("state");
@@ -592,12 +595,13 @@ void Stage2<E, PolicySpec, FlatSpec, M>::load_state(const C& ck) {
 }
 
 template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
-requires TaskEnvironment<E> && std::default_initializable<E>
+requires TaskEnvironment<E> && std::copy_constructible<E>
 Stage2<E, PolicySpec, FlatSpec, M>::Stage2(const Stage2Config& config, const typename E::Task& task,
-                                           const Stage1Modules* stage1)
+                                           const Stage1Modules* stage1, E environment)
     : config_(checked(config)),
+      environment_(std::move(environment)),
       task_(task),
-      horizon_(horizon_of(task)),
+      horizon_(horizon_of(environment_, task)),
       rng_(config.seed, 10),
       collect_rng_(config.seed, 11),
       replay_(static_cast<std::size_t>(config.replay_capacity)),
@@ -660,7 +664,7 @@ Stage2<E, PolicySpec, FlatSpec, M>::Stage2(const Stage2Config& config, const typ
 }
 
 template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
-requires TaskEnvironment<E> && std::default_initializable<E>
+requires TaskEnvironment<E> && std::copy_constructible<E>
 const Stage2Losses& Stage2<E, PolicySpec, FlatSpec, M>::update() {
   const std::size_t B = static_cast<std::size_t>(config_.batch_episodes);
   sample_.resize(B);
@@ -707,7 +711,7 @@ const Stage2Losses& Stage2<E, PolicySpec, FlatSpec, M>::update() {
 }
 
 template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
-requires TaskEnvironment<E> && std::default_initializable<E>
+requires TaskEnvironment<E> && std::copy_constructible<E>
 void Stage2<E, PolicySpec, FlatSpec, M>::train(const Callback& callback,
                                                const Checkpoint& checkpoint) {
   const auto start = std::chrono::steady_clock::now();
@@ -755,11 +759,11 @@ void Stage2<E, PolicySpec, FlatSpec, M>::train(const Callback& callback,
 }
 
 template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
-requires TaskEnvironment<E> && std::default_initializable<E> ReturnStats
+requires TaskEnvironment<E> && std::copy_constructible<E> ReturnStats
 Stage2<E, PolicySpec, FlatSpec, M>::evaluate(std::int64_t episodes, Rng rng) {
   ReturnStats stats;
   for (std::int64_t e = 0; e < episodes; ++e) {
-    E env;
+    E env = environment_;
     env.set_task(task_);
     data::Episode<E>& ep = eval_episode_;
     ep.clear();
@@ -782,7 +786,7 @@ Stage2<E, PolicySpec, FlatSpec, M>::evaluate(std::int64_t episodes, Rng rng) {
 }
 
 template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
-requires TaskEnvironment<E> && std::default_initializable<E> Stage2Result
+requires TaskEnvironment<E> && std::copy_constructible<E> Stage2Result
 Stage2<E, PolicySpec, FlatSpec, M>::result() {
   const ReturnStats s = evaluate(config_.eval_episodes, Rng(config_.seed, 30));
   Stage2Result r;
@@ -799,7 +803,7 @@ Stage2<E, PolicySpec, FlatSpec, M>::result() {
 }
 
 template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
-requires TaskEnvironment<E> && std::default_initializable<E>
+requires TaskEnvironment<E> && std::copy_constructible<E>
 void Stage2<E, PolicySpec, FlatSpec, M>::save_checkpoint(const std::filesystem::path& dir) {
   std::filesystem::create_directories(dir);
   const nlohmann::json meta = {{"stage", 2}, {"method", std::string(M::name)}};
@@ -814,7 +818,7 @@ void Stage2<E, PolicySpec, FlatSpec, M>::save_checkpoint(const std::filesystem::
 }
 
 template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
-requires TaskEnvironment<E> && std::default_initializable<E>
+requires TaskEnvironment<E> && std::copy_constructible<E>
 auto Stage2<E, PolicySpec, FlatSpec, M>::act(const data::Episode<E>& ep, bool deterministic,
                                              Rng& rng, Real* log_mu) -> Action {
   const std::size_t t = ep.actions.size();
@@ -865,7 +869,7 @@ auto Stage2<E, PolicySpec, FlatSpec, M>::act(const data::Episode<E>& ep, bool de
 }
 
 template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
-requires TaskEnvironment<E> && std::default_initializable<E>
+requires TaskEnvironment<E> && std::copy_constructible<E>
 void Stage2<E, PolicySpec, FlatSpec, M>::gather_episodes() {
   const std::size_t B = sample_.size();
   const Index T = static_cast<Index>(horizon_);
@@ -885,7 +889,7 @@ void Stage2<E, PolicySpec, FlatSpec, M>::gather_episodes() {
 }
 
 template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
-requires TaskEnvironment<E> && std::default_initializable<E>
+requires TaskEnvironment<E> && std::copy_constructible<E>
 auto Stage2<E, PolicySpec, FlatSpec, M>::policy_forward() -> Forward {
   Forward f;
   if constexpr (flat) {
@@ -903,7 +907,7 @@ auto Stage2<E, PolicySpec, FlatSpec, M>::policy_forward() -> Forward {
 }
 
 template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
-requires TaskEnvironment<E> && std::default_initializable<E>
+requires TaskEnvironment<E> && std::copy_constructible<E>
 void Stage2<E, PolicySpec, FlatSpec, M>::sample_latent_actions(const Forward& f) {
   const Index n = batch_.rows();
   const Tanh& dist = distribution();
@@ -927,7 +931,7 @@ void Stage2<E, PolicySpec, FlatSpec, M>::sample_latent_actions(const Forward& f)
 }
 
 template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
-requires TaskEnvironment<E> && std::default_initializable<E>
+requires TaskEnvironment<E> && std::copy_constructible<E>
 void Stage2<E, PolicySpec, FlatSpec, M>::log_ratio(const Forward& f) {
   const Index B = Index(sample_.size()), T = Index(horizon_), S = T + 1;
   const MatrixR& u = batch_.targets();
@@ -956,7 +960,7 @@ void Stage2<E, PolicySpec, FlatSpec, M>::log_ratio(const Forward& f) {
 }
 
 template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
-requires TaskEnvironment<E> && std::default_initializable<E>
+requires TaskEnvironment<E> && std::copy_constructible<E>
 void Stage2<E, PolicySpec, FlatSpec, M>::retrace_targets() {
   const Index B = Index(sample_.size()), T = Index(horizon_), S = T + 1;
   const Eigen::Map<const MatrixR> q1(q1_.data(), B, S), q2(q2_.data(), B, S);
@@ -988,7 +992,7 @@ void Stage2<E, PolicySpec, FlatSpec, M>::retrace_targets() {
 }
 
 template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
-requires TaskEnvironment<E> && std::default_initializable<E>
+requires TaskEnvironment<E> && std::copy_constructible<E>
 void Stage2<E, PolicySpec, FlatSpec, M>::policy_step(const Forward& f, const MatrixR& x,
                                                      const MatrixR& valid) {
   auto& t = tape_;
