@@ -98,8 +98,10 @@ foreach(apes_test_target ${apes_test_targets})
     if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${layer}/extra.cmake)
       include(${CMAKE_CURRENT_SOURCE_DIR}/${layer}/extra.cmake)  # a layer's own needs
     endif()
+    # --warn NoTests: a ctest entry that matches no test case fails instead of passing empty
+    # (a ';' in a test case's name cuts ctest's copy of it short: such a test never ran).
     catch_discover_tests(${apes_test_target} TEST_PREFIX "${layer}/" TEST_SPEC "-#"
-                         "${apes_spec_${layer}}")
+                         "${apes_spec_${layer}}" EXTRA_ARGS --warn NoTests)
   endforeach()
 endforeach()
 

@@ -148,7 +148,7 @@ TEST_CASE("bootstrap_time_limit = false changes the critic's targets at time-lim
   CHECK(with != without);
 }
 
-TEST_CASE("CorridorMaze's presets end the return at the time limit; Stack's bootstrap there") {
+TEST_CASE("CorridorMaze's presets end the return at the time limit, and Stack's bootstrap there") {
   // docs/deviations.md: without the bootstrap APES reaches the paper's returns on CorridorMaze at
   // its env-step budget, which the quick preset now gives every method.
   for (const char* preset : {"paper", "quick", "smoke"}) {
