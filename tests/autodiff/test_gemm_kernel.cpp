@@ -42,12 +42,12 @@ struct KernelGuard {
 }  // namespace
 
 TEST_CASE("the plain-order columns are Eigen's 3- and 2-packet register blocks of each mc block") {
-  CHECK(detail::plain_order_columns(128, 128) == 120);
-  CHECK(detail::plain_order_columns(136, 144) == 136);  // 5 x 24 + 16
-  CHECK(detail::plain_order_columns(10, 24) == 0);
-  CHECK(detail::plain_order_columns(40, 48) == 40);
-  CHECK(detail::plain_order_columns(47, 48) == 40);
-  CHECK(detail::plain_order_columns(700, 672) == 672 + 24);  // last block of 28: 24 plain
+  CHECK(detail::column_paths(128, 128).plain == 120);
+  CHECK(detail::column_paths(136, 144).plain == 136);  // 5 x 24 + 16
+  CHECK(detail::column_paths(10, 24).plain == 0);
+  CHECK(detail::column_paths(40, 48).plain == 40);
+  CHECK(detail::column_paths(47, 48).plain == 40);
+  CHECK(detail::column_paths(700, 672).plain == 672 + 24);  // last block of 28: 24 plain
   const auto p = detail::column_paths(20, 24);  // 16 plain, then 4 in the half-packet path
   CHECK(p.plain == 16);
   CHECK(p.one_packet == 16);

@@ -148,7 +148,6 @@ inline ColumnPaths column_paths(Index n, Index mc) {
   p.split = p.one_packet + (n - p.one_packet) / 4 * 4;
   return p;
 }
-inline Index plain_order_columns(Index n, Index mc) { return column_paths(n, mc).plain; }
 
 #ifdef APES_AD_OWN_GEMM
 
@@ -156,78 +155,6 @@ inline Index plain_order_columns(Index n, Index mc) { return column_paths(n, mc)
 struct AStride {
   Index row, depth;
 };
-
-/// R rows of C by V packets of 8 columns, over kn of the depth, in plain order: a points at
-/// A(i0, k0), b at B(k0, j0), c at C(i0, j0).
-template <int R, int V>
-void nn_tile_avx2(Index kn, const float* a, AStride sa, const float* b, Index ldb, float* c,
-                  Index ldc, float alpha, bool load_c) {
-  __m256 acc[R][V];
-  APES_UNROLL
-  for (int r = 0; r < R; ++r)
-    APES_UNROLL
-    for (int v = 0; v < V; ++v) acc[r][v] = _mm256_setzero_ps();
-  for (Index k = 0; k < kn; ++k) {
-    __m256 w[V];
-    APES_UNROLL
-    for (int v = 0; v < V; ++v) w[v] = _mm256_loadu_ps(b + k * ldb + 8 * v);
-    APES_UNROLL
-    for (int r = 0; r < R; ++r) {
-      const __m256 x = _mm256_broadcast_ss(a + r * sa.row + k * sa.depth);
-      APES_UNROLL
-      for (int v = 0; v < V; ++v) acc[r][v] = _mm256_fmadd_ps(w[v], x, acc[r][v]);
-    }
-  }
-  const __m256 al = _mm256_set1_ps(alpha);
-  APES_UNROLL
-  for (int r = 0; r < R; ++r)
-    APES_UNROLL
-    for (int v = 0; v < V; ++v) {
-      float* p = c + r * ldc + 8 * v;
-      _mm256_storeu_ps(
-          p, _mm256_fmadd_ps(acc[r][v], al, load_c ? _mm256_loadu_ps(p) : _mm256_setzero_ps()));
-    }
-}
-
-/// R rows of C by V packets of 16 columns (the last one masked by `last`), in plain order.
-template <int R, int V>
-__attribute__((target("avx512f"))) void nn_tile_avx512(Index kn, const float* a, AStride sa,
-                                                        const float* b, Index ldb, float* c,
-                                                        Index ldc, float alpha,
-                                                        __mmask16 last, bool load_c) {
-  __m512 acc[R][V];
-  APES_UNROLL
-  for (int r = 0; r < R; ++r)
-    APES_UNROLL
-    for (int v = 0; v < V; ++v) acc[r][v] = _mm512_setzero_ps();
-  for (Index k = 0; k < kn; ++k) {
-    __m512 w[V];
-    APES_UNROLL
-    for (int v = 0; v + 1 < V; ++v) w[v] = _mm512_loadu_ps(b + k * ldb + 16 * v);
-    w[V - 1] = _mm512_maskz_loadu_ps(last, b + k * ldb + 16 * (V - 1));
-    APES_UNROLL
-    for (int r = 0; r < R; ++r) {
-      const __m512 x = _mm512_set1_ps(a[r * sa.row + k * sa.depth]);
-      APES_UNROLL
-      for (int v = 0; v < V; ++v) acc[r][v] = _mm512_fmadd_ps(w[v], x, acc[r][v]);
-    }
-  }
-  const __m512 al = _mm512_set1_ps(alpha);
-  APES_UNROLL
-  for (int r = 0; r < R; ++r) {
-    APES_UNROLL
-    for (int v = 0; v + 1 < V; ++v) {
-      float* p = c + r * ldc + 16 * v;
-      _mm512_storeu_ps(
-          p, _mm512_fmadd_ps(acc[r][v], al, load_c ? _mm512_loadu_ps(p) : _mm512_setzero_ps()));
-    }
-    float* p = c + r * ldc + 16 * (V - 1);
-    _mm512_mask_storeu_ps(
-        p, last,
-        _mm512_fmadd_ps(acc[r][V - 1], al,
-                        load_c ? _mm512_maskz_loadu_ps(last, p) : _mm512_setzero_ps()));
-  }
-}
 
 /// One packet of 8 (AVX) or 4 (SSE, with FMA) floats: Eigen's Packet8f and Packet4f.
 struct Lanes8 {
@@ -291,31 +218,45 @@ void narrow_tile(Index kn, const float* a, AStride sa, const float* b, Index ldb
 /// 24 x 4), AVX-512 6 rows x 4 packets (24 of 32).
 inline constexpr int kAvx2Rows = 4, kAvx2Packets = 3, kAvx512Rows = 6, kAvx512Packets = 4;
 
-template <int V>
-void nn_rows_avx2(int rows, Index kn, const float* a, AStride sa, const float* b, Index ldb,
-                  float* c, Index ldc, float alpha, bool load_c) {
-  switch (rows) {
-    case 1: nn_tile_avx2<1, V>(kn, a, sa, b, ldb, c, ldc, alpha, load_c); break;
-    case 2: nn_tile_avx2<2, V>(kn, a, sa, b, ldb, c, ldc, alpha, load_c); break;
-    case 3: nn_tile_avx2<3, V>(kn, a, sa, b, ldb, c, ldc, alpha, load_c); break;
-    default: nn_tile_avx2<4, V>(kn, a, sa, b, ldb, c, ldc, alpha, load_c); break;
-  }
-}
+// The tile, once per instruction set (gemm_tile-inl.hpp).
+namespace avx2 {
+struct Lanes : Lanes8 {
+  struct Mask {};  // every packet is whole
+  static constexpr Index width = 8;
+  static constexpr int rows = kAvx2Rows;
+  static T load_last(Mask, const float* p) { return load(p); }
+  static void store_last(Mask, float* p, T x) { store(p, x); }
+};
+#include "apes/autodiff/gemm_tile-inl.hpp"
+}  // namespace avx2
 
-template <int V>
-__attribute__((target("avx512f"))) void nn_rows_avx512(int rows, Index kn, const float* a,
-                                                        AStride sa, const float* b, Index ldb,
-                                                        float* c, Index ldc, float alpha,
-                                                        __mmask16 last, bool load_c) {
-  switch (rows) {
-    case 1: nn_tile_avx512<1, V>(kn, a, sa, b, ldb, c, ldc, alpha, last, load_c); break;
-    case 2: nn_tile_avx512<2, V>(kn, a, sa, b, ldb, c, ldc, alpha, last, load_c); break;
-    case 3: nn_tile_avx512<3, V>(kn, a, sa, b, ldb, c, ldc, alpha, last, load_c); break;
-    case 4: nn_tile_avx512<4, V>(kn, a, sa, b, ldb, c, ldc, alpha, last, load_c); break;
-    case 5: nn_tile_avx512<5, V>(kn, a, sa, b, ldb, c, ldc, alpha, last, load_c); break;
-    default: nn_tile_avx512<6, V>(kn, a, sa, b, ldb, c, ldc, alpha, last, load_c); break;
-  }
-}
+#if defined(__clang__)
+#pragma clang attribute push(__attribute__((target("avx512f"))), apply_to = function)
+#else
+#pragma GCC push_options
+#pragma GCC target("avx512f")
+#endif
+namespace avx512 {
+struct Lanes {
+  using T = __m512;
+  using Mask = __mmask16;  // the columns of the last packet
+  static constexpr Index width = 16;
+  static constexpr int rows = kAvx512Rows;
+  static T zero() { return _mm512_setzero_ps(); }
+  static T load(const float* p) { return _mm512_loadu_ps(p); }
+  static T load_last(Mask m, const float* p) { return _mm512_maskz_loadu_ps(m, p); }
+  static T set1(float x) { return _mm512_set1_ps(x); }
+  static T fma(T a, T b, T c) { return _mm512_fmadd_ps(a, b, c); }
+  static void store(float* p, T x) { _mm512_storeu_ps(p, x); }
+  static void store_last(Mask m, float* p, T x) { _mm512_mask_storeu_ps(p, m, x); }
+};
+#include "apes/autodiff/gemm_tile-inl.hpp"
+}  // namespace avx512
+#if defined(__clang__)
+#pragma clang attribute pop
+#else
+#pragma GCC pop_options
+#endif
 
 /// Columns [j0, j0 + width of L) of C, every row, by Eigen's 1-packet or half-packet path.
 template <class L>
@@ -357,16 +298,17 @@ inline void own_gemm(GemmKernel kernel, Index m, const ColumnPaths& paths, Index
           const int rest = int(width - 16 * (packets - 1));
           const __mmask16 last = __mmask16((1u << rest) - 1u);
           switch (packets) {
-            case 1: nn_rows_avx512<1>(rows, kn, ai, sa, bj, ldb, ci, ldc, alpha, last, load_c); break;
-            case 2: nn_rows_avx512<2>(rows, kn, ai, sa, bj, ldb, ci, ldc, alpha, last, load_c); break;
-            case 3: nn_rows_avx512<3>(rows, kn, ai, sa, bj, ldb, ci, ldc, alpha, last, load_c); break;
-            default: nn_rows_avx512<4>(rows, kn, ai, sa, bj, ldb, ci, ldc, alpha, last, load_c); break;
+            case 1: avx512::nn_rows<1>(rows, kn, ai, sa, bj, ldb, ci, ldc, alpha, last, load_c); break;
+            case 2: avx512::nn_rows<2>(rows, kn, ai, sa, bj, ldb, ci, ldc, alpha, last, load_c); break;
+            case 3: avx512::nn_rows<3>(rows, kn, ai, sa, bj, ldb, ci, ldc, alpha, last, load_c); break;
+            default: avx512::nn_rows<4>(rows, kn, ai, sa, bj, ldb, ci, ldc, alpha, last, load_c); break;
           }
         } else {
+          const avx2::Lanes::Mask whole;
           switch (width / 8) {
-            case 1: nn_rows_avx2<1>(rows, kn, ai, sa, bj, ldb, ci, ldc, alpha, load_c); break;
-            case 2: nn_rows_avx2<2>(rows, kn, ai, sa, bj, ldb, ci, ldc, alpha, load_c); break;
-            default: nn_rows_avx2<3>(rows, kn, ai, sa, bj, ldb, ci, ldc, alpha, load_c); break;
+            case 1: avx2::nn_rows<1>(rows, kn, ai, sa, bj, ldb, ci, ldc, alpha, whole, load_c); break;
+            case 2: avx2::nn_rows<2>(rows, kn, ai, sa, bj, ldb, ci, ldc, alpha, whole, load_c); break;
+            default: avx2::nn_rows<3>(rows, kn, ai, sa, bj, ldb, ci, ldc, alpha, whole, load_c); break;
           }
         }
       }
