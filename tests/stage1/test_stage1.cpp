@@ -39,3 +39,19 @@ TEST_CASE("stage 1 on the smoke preset lowers the losses and clones better than 
     CHECK(r.priors[i].kl < first.prior_kl[i]);
   }
 }
+
+TEST_CASE("stage 1 trains pi^H of any history depth, and the config must say the same depth") {
+  using Depth8 = apes::Stage1<E, apes::methods::PolicyOfDepth<8>, apes::methods::Apes>;
+  apes::Stage1Config c = apes::stage1_preset("smoke");
+  c.high_depth = 8;
+  REQUIRE(!c.validate());
+  Depth8 t(c);
+  t.train();
+  const apes::Stage1Result r = t.evaluate();
+  CHECK(std::isfinite(r.final_nll));
+  CHECK(r.expert_return_mean > 0);
+  c.high_depth = 24;  // valid in itself, but not this trainer's depth
+  CHECK_THROWS_WITH(Depth8(c), Catch::Contains("high_depth 24"));
+  c.high_depth = 0;
+  CHECK(c.validate().value_or("") == "high_depth must be at least 1");
+}

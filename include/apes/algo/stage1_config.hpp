@@ -37,7 +37,7 @@ struct Stage1Config {
 
   // --- modules (appendix D, table "Feedforward Module") ---------------------------------------
   std::int64_t latents = 10;     // K, compile-time (Categorical<10>): must be 10
-  std::int64_t high_depth = 24;  // pi^H history depth, compile-time (igf::Full<24>; Stack 5)
+  std::int64_t high_depth = 24;  // pi^H history depth: the trainer's igf::Full<D> (24; Stack 5)
   std::vector<std::int64_t> high_hidden = {512, 512};   // pi^H
   std::vector<std::int64_t> low_hidden = {512, 512};    // pi^L
   std::vector<std::int64_t> prior_hidden = {512, 512};  // every prior module
@@ -82,9 +82,9 @@ struct Stage1Config {
   /// Cross-field checks; a problem as text, or nothing.
   std::optional<std::string> validate() const {
     if (latents != 10) return "latents is compile-time (Categorical<10>) and must be 10";
-    if (high_depth != 24 && high_depth != 5)
-      return "high_depth is compile-time (igf::Full<D>) and must be 24 (CorridorMaze) or 5 "
-             "(Stack)";
+    // Any depth: the trainer's pi^H (methods::PolicyOfDepth<D>) fixes it at compile time and
+    // Stage1 checks that the two agree; validate(env) holds the command's compiled depths.
+    if (high_depth < 1) return "high_depth must be at least 1";
     if (warmup_episodes < 1 || warmup_episodes > episodes)
       return "warmup_episodes must lie in [1, episodes]";
     if (mask_form != "rescaled" && mask_form != "softmax" && mask_form != "sigmoid")
