@@ -236,12 +236,15 @@ int run_bc_on(const BcOptions& o) {
   result["expert_success_rate"] = r.expert_success_rate;
   result["random_return_mean"] = r.random_return_mean;
   nlohmann::json per_task = nlohmann::json::array();
-  for (const auto& t : r.source_tasks)
+  for (const auto& t : r.source_tasks) {
     per_task.push_back({{"task", t.task},
                         {"policy_return_mean", t.policy_return_mean},
                         {"policy_success_rate", t.policy_success_rate},
                         {"expert_return_mean", t.expert_return_mean},
                         {"expert_success_rate", t.expert_success_rate}});
+    if constexpr (requires(const E& e) { e.failure_cause(); })
+      per_task.back()["policy_failures"] = t.policy_failures;
+  }
   result["source_tasks"] = per_task;
   result["final_nll"] = r.final_nll;
   result["updates"] = r.updates;
@@ -287,14 +290,23 @@ int run_bc_on(const BcOptions& o) {
   for (const auto& [kind, share] : result["attention"]["probability_by_kind"].items())
     std::printf(" %s %.1f%%", kind.c_str(), 100 * share.template get<double>());
   std::printf("\n");
-  io::Table tasks({{"source task", 0},
-                   {"clone return", 3},
-                   {"clone success", 2},
-                   {"expert return", 3},
-                   {"expert success", 2}});
-  for (const auto& t : r.source_tasks)
-    tasks.add_row({t.task, t.policy_return_mean, t.policy_success_rate, t.expert_return_mean,
-                   t.expert_success_rate});
+  constexpr bool classified = requires(const E& e) { e.failure_cause(); };
+  std::vector<io::Column> columns{{"source task", 0},
+                                  {"clone return", 3},
+                                  {"clone success", 2},
+                                  {"expert return", 3},
+                                  {"expert success", 2}};
+  if (classified) columns.push_back({"the clone's failures", 0});
+  io::Table tasks(std::move(columns));
+  for (const auto& t : r.source_tasks) {
+    std::vector<io::Cell> row{t.task, t.policy_return_mean, t.policy_success_rate,
+                              t.expert_return_mean, t.expert_success_rate};
+    std::string causes;
+    for (const auto& [cause, count] : t.policy_failures)
+      causes += (causes.empty() ? "" : ", ") + cause + " " + std::to_string(count);
+    if (classified) row.emplace_back(causes);
+    tasks.add_row(std::move(row));
+  }
   std::printf("\nthe deterministic clone on each source task (%lld episode%s each):\n",
               static_cast<long long>(cfg.eval_episodes_per_task),
               cfg.eval_episodes_per_task == 1 ? "" : "s");

@@ -4,6 +4,8 @@
 #include <unistd.h>
 
 #include <catch2/catch.hpp>
+#include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -56,6 +58,18 @@ TEST_CASE("apes bc --env stack writes a stage-1 run of depth 5 with every prior"
   }
   CHECK(r.at("expert_return_mean").get<double>() > 1.0);  // the expert stacks the source pairs
   CHECK(r.at("episodes") == 40);
+  // The clone on each source task, and how its episodes failed (Stack classifies failures):
+  // every episode either succeeded or has one cause.
+  REQUIRE(r.at("source_tasks").size() == 6);
+  for (const auto& t : r.at("source_tasks")) {
+    INFO(t.dump());
+    std::int64_t failed = 0;
+    for (const auto& [cause, count] : t.at("policy_failures").items()) {
+      CHECK(cause != "none");
+      failed += count.get<std::int64_t>();
+    }
+    CHECK(failed + std::llround(t.at("policy_success_rate").get<double>()) == 1);  // 1 episode
+  }
   // The settings that made the demonstrations, so runs made with another expert noise differ.
   // (0.1: StackConfig's default, docs/stack.md; this test binary does not link Bullet.)
   CHECK(r.at("env_settings").at("expert_noise").get<double>() == 0.1);

@@ -31,6 +31,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <numbers>
 #include <span>
@@ -99,6 +100,9 @@ struct Stage1TaskResult {
   double policy_success_rate = 0;
   double expert_return_mean = 0;
   double expert_success_rate = 0;
+  /// How the clone's episodes failed, by cause (the environment's failure_cause() at the
+  /// episode's end, successes left out); empty for an environment that does not classify them.
+  std::map<std::string, std::int64_t> policy_failures;
 };
 
 struct Stage1Result {
@@ -444,6 +448,7 @@ class Stage1 {
 
   Stage1Config config_;
   E environment_;  // copied for every episode
+  std::string last_failure_;  // run_episode's last failure cause (environments that say it)
   Rng rng_;
   Rng collect_rng_;
   Policy policy_;
@@ -629,8 +634,10 @@ Stage1<E, PolicySpec, Methods...>::evaluate() {
   Rng roll(config_.seed, 4);
   for (const auto& task : E::source_tasks()) {
     ReturnStats task_pol, task_expert;
+    std::map<std::string, std::int64_t> failures;
     for (std::int64_t e = 0; e < config_.eval_episodes_per_task; ++e) {
       const RolloutResult p = run_episode(task, Mode::deterministic, roll, nullptr);
+      if (!p.success && !last_failure_.empty()) ++failures[last_failure_];
       const RolloutResult x = run_episode(task, Mode::expert, roll, nullptr);
       pol.add(p);
       task_pol.add(p);
@@ -645,7 +652,8 @@ Stage1<E, PolicySpec, Methods...>::evaluate() {
       name = "source-" + std::to_string(static_cast<std::size_t>(task.id));
     }
     r.source_tasks.push_back({std::move(name), task_pol.mean(), task_pol.success_rate(),
-                              task_expert.mean(), task_expert.success_rate()});
+                              task_expert.mean(), task_expert.success_rate(),
+                              std::move(failures)});
   }
   r.policy_return_mean = pol.mean();
   r.policy_success_rate = pol.success_rate();
@@ -697,6 +705,8 @@ Stage1<E, PolicySpec, Methods...>::run_episode(const typename E::Task& task, Mod
     }
   }
   r.success = success_of(env);
+  if constexpr (requires(const E& e) { std::string(e.failure_cause()); })
+    last_failure_ = std::string(env.failure_cause());
   ep.ret = r.ret;
   ep.success = r.success;
   return r;
