@@ -34,8 +34,8 @@
 
 #include "apes/apes.hpp"
 #include "apes/io/json_file.hpp"
-#include "apes/io/stage1_config.hpp"
-#include "apes/io/stage2_config.hpp"
+#include "apes/algo/stage1_config.hpp"
+#include "apes/algo/stage2_config.hpp"
 
 namespace {
 
@@ -254,9 +254,9 @@ int main(int argc, char** argv) {
     const std::string method = info.at("method").get<std::string>();
     const std::string task = info.at("task").get<std::string>();
     const fs::path from = info.at("from").get<std::string>();
-    apes::io::Stage2ConfigFile cfg(apes::stage2_preset("smoke", task));
+    apes::Stage2Config cfg(apes::paper::stage2_preset("smoke", task));
     apes::io::load_config(run / "config.json", cfg);
-    apes::io::Stage1ConfigFile bc;
+    apes::Stage1Config bc;
     apes::io::load_config(from / "config.json", bc);
     const auto stage1 = apes::Stage1Modules::of(bc, from / "checkpoint");
     int rc = 2;

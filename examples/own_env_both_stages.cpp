@@ -67,7 +67,7 @@ int main(int argc, char** argv) {
 
     // --- stage 2 --------------------------------------------------------------------------
     // The quick preset for a task of your own (sparse-2's values), a budget of this example's.
-    apes::Stage2Config c = apes::stage2_preset("quick", "far-right");
+    apes::Stage2Config c = apes::stage2_preset("quick", "far-right", {});
     c.seed = 1;
     c.env_steps = smoke ? 600 : 15000;
     c.warmup_steps = smoke ? 200 : 1000;

@@ -21,7 +21,7 @@
 #include <utility>
 
 #include "apes/apes.hpp"
-#include "apes/io/stage1_config.hpp"
+#include "apes/algo/stage1_config.hpp"
 
 namespace {
 
@@ -134,7 +134,7 @@ int main(int argc, char** argv) {
   try {
     apes::check(episodes > 0, "EPISODES must be positive");
     const E::Task task = E::transfer_task(task_name);
-    apes::io::Stage1ConfigFile cfg;
+    apes::Stage1Config cfg;
     apes::io::load_config(bc / "config.json", cfg);
     Stage1 s1(cfg);
     s1.load_checkpoint(bc / "checkpoint");

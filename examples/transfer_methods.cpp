@@ -19,7 +19,7 @@ using Stage1 = apes::methods::trainer_for<apes::Stage1, E, apes::methods::Policy
 
 template <class M>
 void transfer(const apes::Stage1Modules& modules) {
-  apes::Stage2Config c = apes::stage2_preset("smoke", "semi-sparse-4");
+  apes::Stage2Config c = apes::paper::stage2_preset("smoke", "semi-sparse-4");
   c.env_steps = 2000;
   apes::methods::Transfer<E, M> trainer(c, E::transfer_task("semi-sparse-4"), &modules);
   trainer.train();

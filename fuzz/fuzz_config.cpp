@@ -18,8 +18,9 @@
 
 #include "apes/io/config.hpp"
 #include "apes/io/json_file.hpp"
-#include "apes/io/stage1_config.hpp"
-#include "apes/io/stage2_config.hpp"
+#include "apes/algo/stage1_config.hpp"
+#include "apes/algo/stage2_config.hpp"
+#include "apes/paper/presets.hpp"
 
 namespace {
 
@@ -53,8 +54,8 @@ void load(std::string_view text, const C& start, bool override) {
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (size == 0) return 0;
-  static const apes::io::Stage1ConfigFile s1{apes::stage1_preset("smoke")};
-  static const apes::io::Stage2ConfigFile s2{apes::stage2_preset("smoke", "sparse-2")};
+  static const apes::Stage1Config s1{apes::stage1_preset("smoke")};
+  static const apes::Stage2Config s2{apes::paper::stage2_preset("smoke", "sparse-2")};
   const std::string_view text(reinterpret_cast<const char*>(data + 1), size - 1);
   switch (data[0] % 4) {
     case 0:

@@ -21,12 +21,13 @@
 #include <vector>
 
 #include "apes/algo.hpp"
+#include "apes/algo/stage1_config.hpp"
 #include "apes/core.hpp"
 #include "apes/env.hpp"
 #include "apes/io/json_file.hpp"
 #include "apes/io/progress.hpp"
-#include "apes/io/stage1_config.hpp"
 #include "apes/methods.hpp"
+#include "apes/paper/presets.hpp"
 #include "command.hpp"
 #include "environments.hpp"
 #include "output.hpp"
@@ -108,10 +109,10 @@ inline nlohmann::json attention_shares(const std::vector<MaskValue>& mask,
 
 /// The run's config: o.env's preset, then --config, --set and --seed (pi^H's depth must be
 /// o.env's).
-inline io::Stage1ConfigFile make_config(const BcOptions& o) {
-  io::Stage1ConfigFile cfg;
+inline Stage1Config make_config(const BcOptions& o) {
+  Stage1Config cfg;
   try {
-    cfg = io::Stage1ConfigFile(stage1_preset(o.preset, o.env));
+    cfg = Stage1Config(paper::stage1_preset(o.preset, o.env));
     if (!o.config.empty()) {
       io::load_config(o.config, cfg);
       check_config_preset(o.config, io::to_json(cfg), o.preset);
@@ -119,7 +120,7 @@ inline io::Stage1ConfigFile make_config(const BcOptions& o) {
     refuse_owned_keys(o.overrides, kStage1OwnedKeys, "command line");
     if (!o.overrides.empty()) io::apply_overrides(cfg, o.overrides);
     if (o.seed_given) cfg.seed = o.seed;
-    if (auto problem = cfg.validate(o.env))
+    if (auto problem = paper::stage1_problem(cfg, o.env))
       throw Error(*problem, o.config.empty() ? "config" : o.config);
     if (auto problem = cfg.size_problem())
       throw Error(*problem, o.config.empty() ? "config" : o.config);
@@ -140,7 +141,7 @@ int run_bc_on(const BcOptions& o) {
   using Trainer = typename methods::trainer_for<Stage1, E, methods::PolicyOfDepth<D>,
                                                 methods::Stage1Priors>::type;
   if (o.out.empty()) throw UsageError("--out DIR is required");
-  const io::Stage1ConfigFile cfg = bc_detail::make_config(o);
+  const Stage1Config cfg = bc_detail::make_config(o);
   const io::CheckpointKind state_kind{"apes.stage1-state", 1, o.env};
   const std::filesystem::path dir(o.out);
   // The trainer is built from the command's config either way (same initial weights); a resumed

@@ -75,16 +75,13 @@ struct EnvironmentSettings<stack::Stack> {
   }
   static nlohmann::json json(const stack::Stack& env) {
     const stack::StackConfig& c = env.config();
-    return {{"expert_noise", c.expert_noise},
-            {"expert_gain", c.expert_gain},
-            {"over_pad_tolerance", c.over_pad_tolerance},
-            {"friction", c.friction},
-            {"finger_force", c.finger_force},
-            {"finger_speed", c.finger_speed},
-            {"substeps", c.substeps},
-            {"substep_dt", c.substep_dt},
-            {"solver_iterations", c.solver_iterations},
-            {"block_masses", stack::kBlockMass}};
+    nlohmann::json j = nlohmann::json::object();  // sorted by key: kKeys' order does not matter
+    for (const Key& k : kKeys) {
+      if (k.real) j[std::string(k.name)] = c.*(k.real);
+      if (k.whole) j[std::string(k.name)] = c.*(k.whole);
+    }
+    j["block_masses"] = stack::kBlockMass;
+    return j;
   }
 };
 

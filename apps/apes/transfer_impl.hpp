@@ -25,15 +25,16 @@
 #include <vector>
 
 #include "apes/algo.hpp"
+#include "apes/algo/stage1_config.hpp"
+#include "apes/algo/stage2_config.hpp"
 #include "apes/core.hpp"
 #include "apes/core/file.hpp"
 #include "apes/core/hash.hpp"
 #include "apes/env.hpp"
 #include "apes/io/json_file.hpp"
 #include "apes/io/progress.hpp"
-#include "apes/io/stage1_config.hpp"
-#include "apes/io/stage2_config.hpp"
 #include "apes/methods.hpp"
+#include "apes/paper/presets.hpp"
 #include "command.hpp"
 #include "environments.hpp"
 #include "output.hpp"
@@ -48,10 +49,10 @@ inline constexpr const char* kMetricsEntry = "metrics_csv";
 
 namespace transfer_detail {
 
-inline io::Stage2ConfigFile make_config(const TransferOptions& o, bool with_prior) {
-  io::Stage2ConfigFile cfg;
+inline Stage2Config make_config(const TransferOptions& o, bool with_prior) {
+  Stage2Config cfg;
   try {
-    cfg = io::Stage2ConfigFile(stage2_preset(o.preset, o.task, with_prior));
+    cfg = Stage2Config(paper::stage2_preset(o.preset, o.task, with_prior));
     if (!o.config.empty()) {
       io::load_config(o.config, cfg);
       check_config_preset(o.config, io::to_json(cfg), o.preset);
@@ -84,7 +85,7 @@ inline Stage1Modules stage1_modules(const std::filesystem::path& dir, const std:
     if (!std::filesystem::exists(dir / f))
       throw UsageError("--from " + dir.string() + " is not a finished stage-1 run: " + f +
                        " is missing (run apes bc first)");
-  io::Stage1ConfigFile c;
+  Stage1Config c;
   try {
     io::load_config(dir / "config.json", c);
     const nlohmann::json r = io::read_json(dir / "result.json");
@@ -229,7 +230,7 @@ class Metrics {
 /// D; o.task is a transfer task of E.
 template <class E, std::size_t D, class M>
 nlohmann::json transfer_on(const TransferOptions& o) {
-  io::Stage2ConfigFile cfg = transfer_detail::make_config(o, methods::needs_stage1_v<M>);
+  Stage2Config cfg = transfer_detail::make_config(o, methods::needs_stage1_v<M>);
   if (o.pretrained_high_level) cfg.pretrained_high_level = true;
   if (cfg.pretrained_high_level && M::flat_policy)
     throw UsageError("--pretrained-high-level: method " + o.method +

@@ -1,16 +1,16 @@
 // The second source of the build's apes_trainers library: the JSON file functions of
 // apes/io/json_file.hpp (their definitions, json_file-inl.hpp), the CBOR functions of
 // apes/nn/serialize.hpp (serialize-inl.hpp) and the config binder's functions for
-// Stage1ConfigFile and Stage2ConfigFile, compiled once. Every unit of the build, this one
+// Stage1Config and Stage2Config, compiled once. Every unit of the build, this one
 // included, sees declarations (APES_PRECOMPILED_TRAINERS, docs/performance.md, "Compile time");
 // this unit then gives the definitions. A unit of its own, so that it compiles beside the trainers
 // (corridor.cpp) on a second core.
+#include "apes/algo/stage1_config.hpp"
+#include "apes/algo/stage2_config.hpp"
 #include "apes/io/json_file-inl.hpp"
-#include "apes/io/stage1_config.hpp"
-#include "apes/io/stage2_config.hpp"
 #include "apes/nn/serialize-inl.hpp"
 
 namespace apes::io {
-APES_IO_CONFIG_FUNCTIONS(template, Stage1ConfigFile)
-APES_IO_CONFIG_FUNCTIONS(template, Stage2ConfigFile)
+APES_IO_CONFIG_FUNCTIONS(template, ::apes::Stage1Config)
+APES_IO_CONFIG_FUNCTIONS(template, ::apes::Stage2Config)
 }  // namespace apes::io

@@ -7,6 +7,7 @@
 #include "apes/core.hpp"      // aliases, Error, Rng
 #include "apes/autodiff.hpp"  // tape, Var, differentiable ops, gemm, gradcheck
 #include "apes/nn.hpp"        // Parameter, Linear, Mlp, Adam, Polyak, clipping, (de)serialisation
+#include "apes/io.hpp"        // JSON configs, files, progress, checkpoints
 #include "apes/dist.hpp"      // Categorical<K>, Tanh, mixture log-density
 #include "apes/env.hpp"       // environment concepts, CorridorMaze, Pendulum, history, rollouts
 #include "apes/igf.hpp"       // information gating functions, the learnt attention mask
@@ -14,5 +15,5 @@
 #include "apes/data.hpp"      // episode replay, batch assembly
 #include "apes/algo.hpp"      // stage 1 (BC with DAgger, all priors), stage 2 (transfer RL), SAC
 #include "apes/methods.hpp"   // the ten methods (Apes ... ApesH1Flat), the registry
-#include "apes/io.hpp"        // strict JSON configs, atomic JSON files, progress, checkpoints
+#include "apes/paper.hpp"     // the paper's presets for CorridorMaze and Stack, by name
 // clang-format on

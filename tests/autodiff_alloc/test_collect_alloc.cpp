@@ -11,6 +11,7 @@
 #include "apes/algo.hpp"
 #include "apes/env/corridor_maze.hpp"
 #include "apes/methods.hpp"
+#include "apes/paper/presets.hpp"
 #include "counting.hpp"
 
 namespace {
@@ -21,7 +22,7 @@ using E = apes::CorridorMaze<>;
 
 template <class M>
 void check_collection(const char* task) {
-  apes::Stage2Config c = apes::stage2_preset("smoke", task);
+  apes::Stage2Config c = apes::paper::stage2_preset("smoke", task);
   c.seed = 4;
   apes::methods::Transfer<E, M> t(c, E::transfer_task(task), nullptr);
   for (int i = 0; i < 8; ++i) t.collect_episode([] {});  // warm-up

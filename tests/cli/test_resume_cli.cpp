@@ -33,8 +33,8 @@
 #include "apes/algo.hpp"
 #include "apes/env/corridor_maze.hpp"
 #include "apes/io/checkpoint.hpp"
-#include "apes/io/stage1_config.hpp"
-#include "apes/io/stage2_config.hpp"
+#include "apes/algo/stage1_config.hpp"
+#include "apes/algo/stage2_config.hpp"
 #include "apes/methods.hpp"
 
 extern char** environ;
@@ -303,7 +303,7 @@ TEST_CASE("a NaN in a prior stops apes bc naming the module, the loss and the up
   CHECK(has(r.out, "the last good training state is in"));
   CHECK(!fs::exists(dir / "result.json"));
   // The last good training state loads into a trainer of the run's config and is finite.
-  apes::io::Stage1ConfigFile cfg;
+  apes::Stage1Config cfg;
   apes::io::load_config(dir / "config.json", cfg);
   Stage1Trainer t(cfg);
   t.load_state(apes::io::Checkpoint::open(dir / "state", {"apes.stage1-state", 1, "corridor"}));
@@ -321,9 +321,9 @@ TEST_CASE("a NaN in a critic stops apes transfer naming the module, the loss and
   CHECK(has(r.out, "numerical fault in critic: loss = nan"));
   CHECK(has(r.out, "(env step "));
   CHECK(!fs::exists(dir / "result.json"));
-  apes::io::Stage1ConfigFile bc;
+  apes::Stage1Config bc;
   apes::io::load_config(resume_bc_run() / "config.json", bc);
-  apes::io::Stage2ConfigFile cfg;
+  apes::Stage2Config cfg;
   apes::io::load_config(dir / "config.json", cfg);
   const auto modules = apes::Stage1Modules::of(bc, resume_bc_run() / "checkpoint");
   apes::methods::Transfer<E, apes::methods::Apes> t(cfg, E::transfer_task("sparse-2"), &modules);

@@ -6,8 +6,9 @@
 #include <vector>
 
 #include "apes/io/size_limits.hpp"
-#include "apes/io/stage1_config.hpp"
-#include "apes/io/stage2_config.hpp"
+#include "apes/algo/stage1_config.hpp"
+#include "apes/algo/stage2_config.hpp"
+#include "apes/paper/presets.hpp"
 
 using apes::io::network_size_problem;
 using Catch::Matchers::Contains;
@@ -16,10 +17,10 @@ TEST_CASE("every preset of both stages is inside the size limits") {
   for (const char* preset : {"paper", "quick", "smoke"}) {
     INFO(preset);
     for (const char* env : {"corridor", "stack"})
-      CHECK(!apes::io::Stage1ConfigFile(apes::stage1_preset(preset, env)).size_problem());
+      CHECK(!apes::Stage1Config(apes::paper::stage1_preset(preset, env)).size_problem());
     for (const char* task : {"sparse-2", "semi-sparse-4", "blocks-4"})
       for (const bool prior : {true, false})
-        CHECK(!apes::io::Stage2ConfigFile(apes::stage2_preset(preset, task, prior)).size_problem());
+        CHECK(!apes::Stage2Config(apes::paper::stage2_preset(preset, task, prior)).size_problem());
   }
 }
 
@@ -34,7 +35,7 @@ TEST_CASE("a network with too many layers, parameters or activations is named wi
   CHECK_THAT(network_size_problem("low_hidden", {4096, 4096}, 6000).value_or(""),
              Contains("\"low_hidden\" with \"batch_episodes\" 6000 asks for about 4915200000"));
   // The config files apply it to each of their networks.
-  apes::io::Stage2ConfigFile cfg(apes::stage2_preset("smoke", "sparse-2", true));
+  apes::Stage2Config cfg(apes::paper::stage2_preset("smoke", "sparse-2", true));
   cfg.critic_hidden = {40000, 40000};
   CHECK_THAT(cfg.size_problem().value_or(""), Contains("\"critic_hidden\""));
 }

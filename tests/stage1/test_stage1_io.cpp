@@ -11,7 +11,7 @@
 
 #include "apes/algo.hpp"
 #include "apes/env/corridor_maze.hpp"
-#include "apes/io/stage1_config.hpp"
+#include "apes/algo/stage1_config.hpp"
 #include "apes/methods.hpp"
 #include "../support/run_cli.hpp"
 
@@ -46,7 +46,7 @@ TEST_CASE("presets hold the paper's values and unknown presets are errors") {
 }
 
 TEST_CASE("the stage 1 config binds to JSON with strict keys") {
-  apes::io::Stage1ConfigFile cfg(apes::stage1_preset("quick"));
+  apes::Stage1Config cfg(apes::stage1_preset("quick"));
   const nlohmann::json j = apes::io::to_json(cfg);
   CHECK(j.at("mask_lr") == 5e-2);
   CHECK(j.at("high_hidden") == nlohmann::json::array({128, 128}));

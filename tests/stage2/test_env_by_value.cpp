@@ -9,6 +9,7 @@
 #include "apes/algo.hpp"
 #include "apes/env/corridor_maze.hpp"
 #include "apes/methods.hpp"
+#include "apes/paper/presets.hpp"
 
 namespace {
 
@@ -60,7 +61,7 @@ TEST_CASE("stage 1 copies the environment it is given: its settings reach every 
 }
 
 TEST_CASE("stage 2 copies the environment it is given, and a copy of the default one changes nothing") {
-  apes::Stage2Config c = apes::stage2_preset("smoke", "sparse-2");
+  apes::Stage2Config c = apes::paper::stage2_preset("smoke", "sparse-2");
   c.seed = 2;
   const auto task = apes::CorridorMaze<>::transfer_task("sparse-2");
   // One trainer type, once on a default-constructed environment (the argument left out) and once

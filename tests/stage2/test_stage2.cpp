@@ -14,6 +14,7 @@
 #include "apes/algo.hpp"
 #include "apes/env/corridor_maze.hpp"
 #include "apes/methods.hpp"
+#include "apes/paper/presets.hpp"
 
 namespace {
 using E = apes::CorridorMaze<>;
@@ -39,7 +40,7 @@ const apes::Stage1Modules& stage1() {
 
 template <class M>
 void smoke_run(const std::string& task) {
-  apes::Stage2Config c = apes::stage2_preset("smoke", task);
+  apes::Stage2Config c = apes::paper::stage2_preset("smoke", task);
   c.seed = 1;
   apes::methods::Transfer<E, M> t(c, E::transfer_task(task), &stage1());
   // The first update after collecting with an unchanged policy: pi = mu, every trace is lambda.
@@ -99,7 +100,7 @@ TEST_CASE("stage 2 smoke runs on semi-sparse-4 for a latent and an action-level 
 }
 
 TEST_CASE("a method that reuses stage-1 modules needs the stage-1 run") {
-  apes::Stage2Config c = apes::stage2_preset("smoke", "sparse-2");
+  apes::Stage2Config c = apes::paper::stage2_preset("smoke", "sparse-2");
   using T = apes::methods::Transfer<E, apes::methods::Apes>;
   CHECK_THROWS_WITH(T(c, E::transfer_task("sparse-2"), nullptr),
                     Catch::Contains("reuses stage-1 modules"));
@@ -110,14 +111,14 @@ TEST_CASE("a method that reuses stage-1 modules needs the stage-1 run") {
 TEST_CASE("a stage-1 checkpoint with other module sizes is rejected with the file named") {
   apes::Stage1Modules wrong = stage1();
   wrong.low_hidden = {64, 64};
-  apes::Stage2Config c = apes::stage2_preset("smoke", "sparse-2");
+  apes::Stage2Config c = apes::paper::stage2_preset("smoke", "sparse-2");
   using T = apes::methods::Transfer<E, apes::methods::ApesH1>;
   CHECK_THROWS_WITH(T(c, E::transfer_task("sparse-2"), &wrong), Catch::Contains("pi_l.params"));
 }
 
 TEST_CASE("the same seed gives the same stage-2 run, another seed another") {
   auto run = [](std::uint64_t seed) {
-    apes::Stage2Config c = apes::stage2_preset("smoke", "semi-sparse-4");
+    apes::Stage2Config c = apes::paper::stage2_preset("smoke", "semi-sparse-4");
     c.seed = seed;
     apes::methods::Transfer<E, apes::methods::ApesH1> t(c, E::transfer_task("semi-sparse-4"),
                                                         &stage1());
@@ -135,7 +136,7 @@ TEST_CASE("bootstrap_time_limit = false changes the critic's targets at time-lim
   // semi-sparse-4's smoke episodes all end at the time limit, so every one of them bootstraps
   // from V(x_L) with the key on and none does with it off (CorridorMaze's default).
   auto run = [](bool bootstrap) {
-    apes::Stage2Config c = apes::stage2_preset("smoke", "semi-sparse-4");
+    apes::Stage2Config c = apes::paper::stage2_preset("smoke", "semi-sparse-4");
     c.seed = 4;
     c.bootstrap_time_limit = bootstrap;
     apes::methods::Transfer<E, apes::methods::ApesH1> t(c, E::transfer_task("semi-sparse-4"),
@@ -153,12 +154,52 @@ TEST_CASE("CorridorMaze's presets end the return at the time limit, and Stack's 
   // its env-step budget, which the quick preset now gives every method.
   for (const char* preset : {"paper", "quick", "smoke"}) {
     for (const char* task : {"sparse-2", "semi-sparse-4"})
-      CHECK_FALSE(apes::stage2_preset(preset, task).bootstrap_time_limit);
-    CHECK(apes::stage2_preset(preset, "blocks-4").bootstrap_time_limit);
+      CHECK_FALSE(apes::paper::stage2_preset(preset, task).bootstrap_time_limit);
+    CHECK(apes::paper::stage2_preset(preset, "blocks-4").bootstrap_time_limit);
   }
-  CHECK(apes::stage2_preset("quick", "sparse-2").env_steps == 150000);
-  CHECK(apes::stage2_preset("quick", "semi-sparse-4").env_steps == 150000);
-  CHECK(apes::stage2_preset("quick", "blocks-4").env_steps == 40000);
+  CHECK(apes::paper::stage2_preset("quick", "sparse-2").env_steps == 150000);
+  CHECK(apes::paper::stage2_preset("quick", "semi-sparse-4").env_steps == 150000);
+  CHECK(apes::paper::stage2_preset("quick", "blocks-4").env_steps == 40000);
+}
+
+TEST_CASE("the paper's task values apply beneath each preset's own choices") {
+  using apes::paper::stage2_preset;
+  // The appendix table's critic rates: 3e-6 on sparse-2, 3e-5 on the others; the quick preset
+  // sets softlearning's 3e-4 for every task over them, the smoke preset keeps them.
+  CHECK(stage2_preset("paper", "sparse-2").q_lr == 3e-6);
+  CHECK(stage2_preset("paper", "semi-sparse-4").q_lr == 3e-5);
+  CHECK(stage2_preset("smoke", "blocks-4").q_lr == 3e-5);
+  for (const char* task : {"sparse-2", "semi-sparse-4", "blocks-4"})
+    CHECK(stage2_preset("quick", task).q_lr == 3e-4);
+  CHECK(stage2_preset("quick", "semi-sparse-4").beta_0 == 1e-1);
+  CHECK(stage2_preset("quick", "semi-sparse-4").beta_u == 0);
+  CHECK(stage2_preset("paper", "blocks-4").beta_u == 5e-4);
+  CHECK(stage2_preset("paper", "sparse-2", false).env_steps == 1000000);
+  // A task of your own: the environment-free preset with the default values is the paper's
+  // sparse-2 preset under another name, key for key.
+  for (const char* preset : {"paper", "quick", "smoke"}) {
+    apes::Stage2Config own = apes::stage2_preset(preset, "my-task", {});
+    apes::Stage2Config sparse = stage2_preset(preset, "sparse-2");
+    CHECK(own.task == "my-task");
+    own.task = sparse.task;
+    CHECK(apes::io::to_json(own) == apes::io::to_json(sparse));
+  }
+  CHECK_THROWS_AS(stage2_preset("quick", ""), apes::Error);
+  CHECK_THROWS_AS(stage2_preset("fast", "sparse-2"), apes::Error);
+}
+
+TEST_CASE("the paper's stage-1 presets: Stack's depth and episodes over CorridorMaze's column") {
+  for (const char* preset : {"paper", "quick", "smoke"}) {
+    CHECK(apes::io::to_json(apes::paper::stage1_preset(preset, "corridor")) ==
+          apes::io::to_json(apes::stage1_preset(preset)));
+    const apes::Stage1Config stack = apes::paper::stage1_preset(preset, "stack");
+    CHECK(stack.high_depth == 5);
+    CHECK(!apes::paper::stage1_problem(stack, "stack"));
+    CHECK(apes::paper::stage1_problem(stack, "corridor"));
+  }
+  CHECK(apes::paper::stage1_preset("paper", "stack").episodes == 17500);
+  CHECK(apes::paper::stage1_preset("quick", "stack").episodes == 2500);
+  CHECK_THROWS_AS(apes::paper::stage1_preset("quick", "maze"), apes::Error);
 }
 
 TEST_CASE("a batch with final rows holds x_L after each episode") {
@@ -215,7 +256,7 @@ TEST_CASE("the row-wise mixture density equals the batched one") {
 }
 
 TEST_CASE("pretrained_high_level starts pi^H from stage 1's and needs a hierarchical method") {
-  apes::Stage2Config c = apes::stage2_preset("smoke", "sparse-2");
+  apes::Stage2Config c = apes::paper::stage2_preset("smoke", "sparse-2");
   c.pretrained_high_level = true;
   apes::methods::Transfer<E, apes::methods::ApesH10> t(c, E::transfer_task("sparse-2"), &stage1());
   // The same weights as the stage-1 checkpoint's pi_h.params: identical logits on random input.

@@ -16,10 +16,9 @@
 #include "apes/algo/stage2_config.hpp"
 #include "apes/core/error.hpp"
 #include "apes/env/corridor_maze.hpp"
-#include "apes/io/stage1_config.hpp"
-#include "apes/io/stage2_config.hpp"
 #include "apes/io/sweep_spec.hpp"
 #include "apes/methods.hpp"
+#include "apes/paper/presets.hpp"
 
 namespace apes::cli::sweep {
 
@@ -62,10 +61,10 @@ inline void check_overrides(const io::SweepSpec& spec, const std::vector<Planned
       if (stage1_checked[r.env + "@" + r.tag]) continue;
       stage1_checked[r.env + "@" + r.tag] = true;
       try {
-        io::Stage1ConfigFile cfg(stage1_preset(spec.preset, r.env));
+        Stage1Config cfg(paper::stage1_preset(spec.preset, r.env));
         refuse_owned_keys(r.overrides, kStage1OwnedKeys, "stage1_set");
         io::apply_overrides(cfg, r.overrides, "stage1_set");
-        if (auto problem = cfg.validate(r.env)) throw Error(*problem, "stage1_set");
+        if (auto problem = paper::stage1_problem(cfg, r.env)) throw Error(*problem, "stage1_set");
         if (auto problem = cfg.size_problem()) throw Error(*problem, "stage1_set");
       } catch (const Error& e) {
         fail("stage1_set", e);
@@ -81,7 +80,7 @@ inline void check_overrides(const io::SweepSpec& spec, const std::vector<Planned
     stage2_checked[key] = true;
     const std::string name = "groups[" + std::to_string(r.group) + "].stage2_set";
     try {
-      io::Stage2ConfigFile cfg(stage2_preset(spec.preset, r.task, needs_prior));
+      Stage2Config cfg(paper::stage2_preset(spec.preset, r.task, needs_prior));
       refuse_owned_keys(r.overrides, kStage2OwnedKeys, name);
       io::apply_overrides(cfg, r.overrides, name);
       if (auto problem = cfg.validate()) throw Error(*problem, name);

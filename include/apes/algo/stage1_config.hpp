@@ -1,6 +1,7 @@
 // apes::Stage1Config: every hyperparameter of stage 1 (variational behavioural cloning with DAgger,
-// all priors at once; appendix A and D, table "Behavioural Cloning Setup"), with three presets per
-// environment (stage1_preset(name, env)):
+// all priors at once; appendix A and D, table "Behavioural Cloning Setup"), with three presets
+// (stage1_preset(name): CorridorMaze's column, for any environment; the toolkit's environments
+// take theirs from apes::paper::stage1_preset(name, env), paper/presets.hpp):
 //   paper  the appendix tables exactly (hidden (512, 512), lr 3e-4, K 10, batch 128 episodes,
 //          DAgger 0.1, beta^z_u 1e-3, beta^a_u 1e-2, beta_0 1, alpha_m 0.1; CorridorMaze: pi^H
 //          depth 24, 4,000 episodes of 24 steps; Stack: pi^H depth 5, 17,500 episodes of 35
@@ -8,17 +9,25 @@
 //   quick  fits this machine (CorridorMaze: <= 5 minutes on one core for the whole of stage 1;
 //          Stack: docs/stack.md);
 //   smoke  seconds, for tests.
-// The JSON binding (strict keys) is io/stage1_config.hpp; the keys are the member names.
+// The JSON binding (strict keys) is the struct's own fields(), through io/config.hpp: the keys are
+// the member names. A new hyperparameter is one member here, with its default, its comment, its
+// field() entry and, where it needs one, a line in validate():
+//   apes::Stage1Config cfg = apes::stage1_preset("quick");
+//   apes::io::load_config("my.json", cfg);        // overlay: only the file's keys change
+//   apes::io::save_config(out / "config.json", cfg);
 #pragma once
 
 #include <cstdint>
 #include <optional>
 #include <string>
 #include <string_view>
+#include <tuple>
 #include <vector>
 
 #include "apes/core/error.hpp"
 #include "apes/core/types.hpp"
+#include "apes/io/config.hpp"
+#include "apes/io/size_limits.hpp"
 
 namespace apes {
 
@@ -83,7 +92,7 @@ struct Stage1Config {
   std::optional<std::string> validate() const {
     if (latents != 10) return "latents is compile-time (Categorical<10>) and must be 10";
     // Any depth: the trainer's pi^H (methods::PolicyOfDepth<D>) fixes it at compile time and
-    // Stage1 checks that the two agree; validate(env) holds the command's compiled depths.
+    // Stage1 checks that the two agree; paper::stage1_problem holds the command's depths.
     if (high_depth < 1) return "high_depth must be at least 1";
     if (warmup_episodes < 1 || warmup_episodes > episodes)
       return "warmup_episodes must lie in [1, episodes]";
@@ -97,37 +106,97 @@ struct Stage1Config {
       return "prior_log_std_min must be below prior_log_std_max";
     return std::nullopt;
   }
-  /// validate(), and pi^H's depth must be the compile-time depth on `env` (24 on "corridor", 5 on
-  /// "stack").
-  std::optional<std::string> validate(std::string_view env) const {
-    if (auto problem = validate()) return problem;
-    const std::int64_t depth = env == "stack" ? 5 : 24;
-    if (env == "stack" && prior_input_scale == "layout")
-      return "prior_input_scale layout needs the environment's observation bounds, which stack "
-             "does not state";
-    if (high_depth != depth)
-      return "high_depth is compile-time on " + std::string(env) + " (igf::Full<" +
-             std::to_string(depth) + ">) and must be " + std::to_string(depth);
+  /// A network whose layers, parameters or activations exceed io/size_limits.hpp's limits.
+  std::optional<std::string> size_problem() const {
+    if (auto p = io::network_size_problem("high_hidden", high_hidden, batch_episodes)) return p;
+    if (auto p = io::network_size_problem("low_hidden", low_hidden, batch_episodes)) return p;
+    if (auto p = io::network_size_problem("prior_hidden", prior_hidden, batch_episodes)) return p;
     return std::nullopt;
+  }
+
+  /// The JSON binding (io/config.hpp): every member is a key, its name the member's; an unknown
+  /// key, a wrong type or a value out of range is an apes::Error naming the key and the file.
+  static auto fields() {
+    using namespace io;
+    // Upper bounds far beyond any setting of the paper, so that a typo (an extra zero or two) is
+    // an error instead of an allocation of gigabytes.
+    const in_range kWidths(1, 65536), kBatch(1, 65536), kReplay(1, 1000000);
+    using C = Stage1Config;
+    return std::tuple{
+        field("preset", &C::preset, "preset the values started from",
+              one_of{"paper", "quick", "smoke", "custom"}),
+        field("seed", &C::seed, "seed of every random number of the run"),
+        field("episodes", &C::episodes, "episodes collected in total (paper 4000)", positive{}),
+        field("warmup_episodes", &C::warmup_episodes, "episodes collected before the first update",
+              positive{}),
+        field("episodes_per_iteration", &C::episodes_per_iteration,
+              "episodes collected between updates", positive{}),
+        field("updates_per_iteration", &C::updates_per_iteration,
+              "gradient steps after each collection", positive{}),
+        field("batch_episodes", &C::batch_episodes, "whole episodes per update (paper 128)",
+              kBatch),
+        field("replay_capacity", &C::replay_capacity, "episodes the replay keeps", kReplay),
+        field("dagger_rate", &C::dagger_rate, "probability of acting with pi (paper 0.1)",
+              in_range(0.0, 1.0)),
+        field("latents", &C::latents, "K, the categorical latent size (compile-time: 10)",
+              one_of{10}),
+        field("high_depth", &C::high_depth,
+              "pi^H history depth (the trainer's; the command's: 24 on corridor, 5 on stack)",
+              in_range(1, 1024)),
+        field("high_hidden", &C::high_hidden, "pi^H hidden layer widths", non_empty{}, kWidths),
+        field("low_hidden", &C::low_hidden, "pi^L hidden layer widths", non_empty{}, kWidths),
+        field("prior_hidden", &C::prior_hidden, "hidden widths of every prior module", non_empty{},
+              kWidths),
+        field("low_log_std_min", &C::low_log_std_min, "pi^L log-std lower bound"),
+        field("low_log_std_max", &C::low_log_std_max, "pi^L log-std cap (deviation: -3)"),
+        field("prior_log_std_min", &C::prior_log_std_min, "own/flat prior log-std lower bound"),
+        field("prior_log_std_max", &C::prior_log_std_max, "own/flat prior log-std upper bound"),
+        field("target_action_clip", &C::target_action_clip,
+              "|a| clip of expert targets before atanh", in_range(0.5, 0.999999)),
+        field("mask_form", &C::mask_form,
+              "the attention mask's form: rescaled x*exp(l-max l) (ours), softmax x*softmax(l) "
+              "(the paper's m*x), sigmoid x*sigmoid(l)",
+              one_of{"rescaled", "softmax", "sigmoid"}),
+        field("prior_input_scale", &C::prior_input_scale,
+              "every prior's input: none (raw) or layout (each dimension divided by the "
+              "environment's stated bound)",
+              one_of{"none", "layout"}),
+        field("lr", &C::lr,
+              "Adam learning rate of pi and the priors (paper 3e-4; 0 would train nothing)",
+              positive{}, in_range(0.0, 1.0)),
+        field(
+            "mask_lr", &C::mask_lr,
+            "Adam learning rate of the attention mask (0: the mask stays uniform, with a warning)",
+            in_range(0.0, 1.0)),
+        field("mask_delay", &C::mask_delay, "updates before the attention mask starts learning",
+              non_negative{}),
+        field("beta_z_u", &C::beta_z_u, "weight of KL(pi^H || uniform) (paper 1e-3)",
+              non_negative{}),
+        field("beta_a_u", &C::beta_a_u, "weight of E KL(pi^L || uniform) (paper 1e-2)",
+              non_negative{}),
+        field("beta_e", &C::beta_e, "weight of the expert NLL (paper 1)", positive{}),
+        field("beta_0", &C::beta_0, "weight of the prior distillation KL (paper 1)", positive{}),
+        field("alpha_m", &C::alpha_m, "weight of the mask entropy H(m) (paper 0.1)",
+              non_negative{}),
+        field("grad_clip", &C::grad_clip, "global gradient-norm clip per module, 0 = off",
+              non_negative{}),
+        field("eval_episodes_per_task", &C::eval_episodes_per_task,
+              "evaluation episodes per source task", positive{}),
+        field("kl_eval_episodes", &C::kl_eval_episodes, "episodes the final KLs average over",
+              positive{}),
+        field("log_every", &C::log_every, "updates between progress reports", positive{}),
+        field("checkpoint_every", &C::checkpoint_every,
+              "updates between training-state checkpoints (for --resume), 0 = off",
+              non_negative{})};
   }
 };
 
-/// The named presets ("paper", "quick", "smoke") of an environment ("corridor", the default, or
-/// "stack"). Throws apes::Error for another name.
-inline Stage1Config stage1_preset(std::string_view name, std::string_view env = "corridor") {
-  if (env != "corridor" && env != "stack")
-    throw Error("no stage 1 presets for environment '" + std::string(env) +
-                    "'; environments with presets: corridor, stack",
-                "stage1 preset");
-  const bool stack = env == "stack";
+/// The named presets ("paper", "quick", "smoke") for any environment: the paper's values and the
+/// sizes and budgets of its CorridorMaze column (24-step episodes, pi^H's history depth 24; set
+/// high_depth to your policy's). The toolkit's environments take theirs from
+/// apes::paper::stage1_preset(name, env) (paper/presets.hpp). Throws apes::Error for another name.
+inline Stage1Config stage1_preset(std::string_view name) {
   Stage1Config c;  // the paper's values
-  if (stack) {
-    // Appendix D, table "Behavioural Cloning Setup" (Stack column), section 5.1: pi^H's depth 5,
-    // 17,500 episodes of the two-block source tasks (35 steps each).
-    c.high_depth = 5;
-    c.episodes = 17500;
-    c.replay_capacity = 17500;
-  }
   if (name == "paper") return c;
   if (name == "quick") {
     // Measured in docs/stage1.md: about 3,900 updates of 32 episodes at hidden 128 fit in
@@ -145,11 +214,6 @@ inline Stage1Config stage1_preset(std::string_view name, std::string_view env = 
     c.mask_delay = 600;
     c.kl_eval_episodes = 256;
     c.checkpoint_every = 500;  // about every 40 s
-    if (stack) {
-      // docs/stack.md: a quarter more episodes (of 35 steps; Bullet costs about 1 ms a step).
-      c.episodes = 2500;
-      c.replay_capacity = 2500;
-    }
     return c;
   }
   if (name == "smoke") {
@@ -168,15 +232,6 @@ inline Stage1Config stage1_preset(std::string_view name, std::string_view env = 
     c.kl_eval_episodes = 32;
     c.log_every = 20;
     c.checkpoint_every = 20;  // often, so that the kill-and-resume test meets several
-    if (stack) {  // a Stack episode costs about 20 corridor episodes: fewer, for seconds
-      c.episodes = 40;
-      c.warmup_episodes = 8;
-      c.batch_episodes = 4;
-      c.replay_capacity = 40;
-      c.kl_eval_episodes = 8;
-      c.log_every = 8;
-      c.checkpoint_every = 8;
-    }
     return c;
   }
   throw Error(
@@ -185,3 +240,7 @@ inline Stage1Config stage1_preset(std::string_view name, std::string_view env = 
 }
 
 }  // namespace apes
+
+namespace apes::io {
+APES_IO_PRECOMPILED_CONFIG(::apes::Stage1Config)
+}  // namespace apes::io

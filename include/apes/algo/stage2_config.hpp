@@ -1,7 +1,8 @@
 // apes::Stage2Config: every hyperparameter of stage 2 (KL-regularised off-policy transfer RL with
 // Retrace and double Q; appendix A.3 and D.3, table "Reinforcement Learning Setup"), with three
-// presets per transfer task (CorridorMaze's sparse-2 and semi-sparse-4, Stack's blocks-4; task
-// names are unique across environments, so the task names the environment too):
+// presets for any transfer task (stage2_preset(name, task, values), a task's own values in
+// Stage2TaskValues; the toolkit's tasks, CorridorMaze's sparse-2 and semi-sparse-4 and Stack's
+// blocks-4, take theirs from apes::paper::stage2_preset(name, task), paper/presets.hpp):
 //   paper  the appendix table exactly: Q lr 3e-6 (sparse-2) / 3e-5 (semi-sparse-4, blocks-4),
 //          pi lr 3e-4, beta_0 1e-2 / 1e-1 / 5e-2, beta_u 1e-2 / 0 / 5e-4, Q update rate 6e-4,
 //          Retrace lambda 0.99, batch 128 whole episodes, (512, 512) everywhere, 1.5e5 env steps
@@ -9,7 +10,12 @@
 //          env step (softlearning's default, which the paper keeps);
 //   quick  fits this 2-core machine (docs/stage2.md gives the budget and its wall time);
 //   smoke  seconds, for tests.
-// The JSON binding (strict keys) is io/stage2_config.hpp; the keys are the member names.
+// The JSON binding (strict keys) is the struct's own fields(), through io/config.hpp: the keys are
+// the member names. A new hyperparameter is one member here, with its default, its comment, its
+// field() entry and, where it needs one, a line in validate():
+//   apes::Stage2Config cfg = apes::stage2_preset("quick", "my-task", {});
+//   apes::io::load_config("my.json", cfg);        // overlay: only the file's keys change
+//   apes::io::save_config(out / "config.json", cfg);
 #pragma once
 
 #include <cmath>
@@ -17,16 +23,19 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <tuple>
 #include <vector>
 
 #include "apes/core/error.hpp"
+#include "apes/io/config.hpp"
+#include "apes/io/size_limits.hpp"
 
 namespace apes {
 
 struct Stage2Config {
-  std::string preset = "paper";   // which preset the values started from (informational)
-  std::string task = "sparse-2";  // the transfer task the preset was made for
-  std::uint64_t seed = 0;         // every random number of the run derives from it
+  std::string preset = "paper";  // which preset the values started from (informational)
+  std::string task;              // the transfer task the preset was made for (a name; required)
+  std::uint64_t seed = 0;        // every random number of the run derives from it
 
   // --- data -------------------------------------------------------------------------------------
   std::int64_t env_steps = 150000;       // environment steps in total (paper: 1.5e5 with a prior)
@@ -85,31 +94,112 @@ struct Stage2Config {
       return "low_log_std_min must be below low_log_std_max";
     return std::nullopt;
   }
+
+  /// A network whose layers, parameters or activations exceed io/size_limits.hpp's limits.
+  std::optional<std::string> size_problem() const {
+    if (auto p = io::network_size_problem("high_hidden", high_hidden, batch_episodes)) return p;
+    if (auto p = io::network_size_problem("low_hidden", low_hidden, batch_episodes)) return p;
+    if (auto p = io::network_size_problem("critic_hidden", critic_hidden, batch_episodes)) return p;
+    return std::nullopt;
+  }
+
+  /// The JSON binding (io/config.hpp): every member is a key, its name the member's; an unknown
+  /// key, a wrong type or a value out of range is an apes::Error naming the key and the file.
+  static auto fields() {
+    using namespace io;
+    // Upper bounds far beyond any setting of the paper, so that a typo (an extra zero or two) is
+    // an error instead of an allocation of gigabytes.
+    const in_range kWidths(1, 65536), kBatch(1, 65536), kReplay(1, 1000000);
+    using C = Stage2Config;
+    return std::tuple{
+        field("preset", &C::preset, "preset the values started from",
+              one_of{"paper", "quick", "smoke", "custom"}),
+        field("task", &C::task, "transfer task (the environment's name for it)", non_empty{}),
+        field("seed", &C::seed, "seed of every random number of the run"),
+        field("env_steps", &C::env_steps, "environment steps in total", positive{}),
+        field("warmup_steps", &C::warmup_steps, "env steps collected before the first update",
+              non_negative{}),
+        field("update_every", &C::update_every, "env steps between update rounds", positive{}),
+        field("updates_per_round", &C::updates_per_round, "gradient steps per round", positive{}),
+        field("batch_episodes", &C::batch_episodes, "whole episodes per update (paper 128)",
+              kBatch),
+        field("replay_capacity", &C::replay_capacity, "episodes the replay keeps", kReplay),
+        field("high_hidden", &C::high_hidden, "the new pi^H's hidden widths", non_empty{}, kWidths),
+        field("low_hidden", &C::low_hidden, "a new pi^L's (or the flat pi's) hidden widths",
+              non_empty{}, kWidths),
+        field("critic_hidden", &C::critic_hidden, "the critics' hidden widths", non_empty{},
+              kWidths),
+        field("low_log_std_min", &C::low_log_std_min, "a new pi^L's log-std lower bound"),
+        field("low_log_std_max", &C::low_log_std_max, "a new pi^L's log-std upper bound"),
+        field("pretrained_high_level", &C::pretrained_high_level,
+              "start pi^H from the stage-1 run's pi^H (Table 5, covariate shift)"),
+        field("gamma", &C::gamma, "discount", in_range(0.0, 1.0)),
+        field("retrace_lambda", &C::retrace_lambda, "Retrace lambda (paper 0.99)",
+              in_range(0.0, 1.0)),
+        field("q_lr", &C::q_lr, "critic learning rate (0 would train nothing)", positive{},
+              in_range(0.0, 1.0)),
+        field("pi_lr", &C::pi_lr, "policy learning rate (0 would train nothing)", positive{},
+              in_range(0.0, 1.0)),
+        field("tau", &C::tau, "Q update rate (Polyak; paper 6e-4; 0: the targets never move)",
+              positive{}, in_range(0.0, 1.0)),
+        field("beta_0", &C::beta_0, "weight of KL(pi || pi_0)", non_negative{}),
+        field("beta_u", &C::beta_u, "weight of KL(pi || uniform)", non_negative{}),
+        field("target_entropy_per_dim", &C::target_entropy_per_dim,
+              "SAC temperature target per action dimension (softlearning -1)"),
+        field("initial_alpha", &C::initial_alpha, "SAC temperature at the start", positive{}),
+        field("alpha_lr", &C::alpha_lr,
+              "SAC temperature learning rate (0: the temperature stays initial_alpha, with a "
+              "warning)",
+              in_range(0.0, 1.0)),
+        field("grad_clip", &C::grad_clip, "global gradient-norm clip of pi, 0 = off",
+              non_negative{}),
+        field("q_grad_clip", &C::q_grad_clip, "global gradient-norm clip of the critics, 0 = off",
+              non_negative{}),
+        field("action_clip", &C::action_clip, "|a| clip of stored actions before atanh",
+              in_range(0.5, 0.999999)),
+        field("bootstrap_time_limit", &C::bootstrap_time_limit,
+              "a time-limit end bootstraps from V(x_L) (false: no bootstrap, as a terminal end)"),
+        field("eval_every", &C::eval_every, "env steps between learning-curve points", positive{}),
+        field("curve_episodes", &C::curve_episodes, "episodes per learning-curve point",
+              positive{}),
+        field("eval_episodes", &C::eval_episodes, "episodes of the final evaluation (paper 100)",
+              positive{}),
+        field("eval_deterministic", &C::eval_deterministic,
+              "evaluate with argmax z and mean actions instead of samples"),
+        field("log_every", &C::log_every, "env steps between progress reports and metrics rows",
+              positive{}),
+        field("checkpoint_every", &C::checkpoint_every,
+              "env steps between training-state checkpoints (for --resume), 0 = off",
+              non_negative{})};
+  }
 };
 
-/// The named presets ("paper", "quick", "smoke") for a transfer task: the paper's values of
-/// "sparse-2", "semi-sparse-4" or "blocks-4", and sparse-2's for the task of an environment of
-/// your own (any other name). `with_prior`: the method reuses stage-1 modules (the paper's Table
-/// 2 gives those 1.5e5 env steps and the others 1e6; quick and smoke give every method the same
-/// budget). Throws apes::Error for another preset name or an empty task.
+/// A transfer task's own values in the paper's appendix table ("Reinforcement Learning Setup"):
+/// its critic's learning rate, its KL weights and how a time-limit end is treated. The defaults
+/// are the paper's sparse-2 values; apes::paper::stage2_preset gives each of the toolkit's tasks
+/// its own.
+struct Stage2TaskValues {
+  double q_lr = 3e-6;                 // the paper preset's Q learning rate (quick: 3e-4 for all)
+  double beta_0 = 1e-2;               // weight of KL(pi || pi_0)
+  double beta_u = 1e-2;               // weight of KL(pi || uniform)
+  bool bootstrap_time_limit = false;  // Stage2Config::bootstrap_time_limit
+};
+
+/// The named presets ("paper", "quick", "smoke") for the transfer task `task` of any environment,
+/// with the task's own values `values` (the paper's sparse-2 values unless given). `with_prior`:
+/// the method reuses stage-1 modules (the paper's Table 2 gives those 1.5e5 env steps and the
+/// others 1e6; quick and smoke give every method the same budget). The toolkit's own tasks take
+/// their values and budgets from apes::paper::stage2_preset (paper/presets.hpp). Throws
+/// apes::Error for another preset name or an empty task.
 inline Stage2Config stage2_preset(std::string_view name, std::string_view task,
-                                  bool with_prior = true) {
+                                  const Stage2TaskValues& values, bool with_prior = true) {
+  if (task.empty()) throw Error("the transfer task's name is empty", "stage2 preset");
   Stage2Config c;
   c.task = std::string(task);
-  if (task == "semi-sparse-4") {
-    c.q_lr = 3e-5;
-    c.beta_0 = 1e-1;
-    c.beta_u = 0;
-  } else if (task == "blocks-4") {
-    c.q_lr = 3e-5;
-    c.beta_0 = 5e-2;
-    c.beta_u = 5e-4;
-    c.bootstrap_time_limit = true;  // Stack's runs were measured with it (docs/deviations.md)
-  } else if (task.empty()) {
-    throw Error("the transfer task's name is empty", "stage2 preset");
-  }
-  // sparse-2 and a task of your own environment: the paper's sparse-2 values (the struct's
-  // defaults: Q lr 3e-6 in the paper preset, beta_0 = beta_u = 1e-2); set what your task needs.
+  c.q_lr = values.q_lr;
+  c.beta_0 = values.beta_0;
+  c.beta_u = values.beta_u;
+  c.bootstrap_time_limit = values.bootstrap_time_limit;
   if (name == "paper") {
     c.env_steps = with_prior ? 150000 : 1000000;
     return c;
@@ -135,18 +225,6 @@ inline Stage2Config stage2_preset(std::string_view name, std::string_view task,
     c.curve_episodes = 20;
     c.log_every = 500;
     c.checkpoint_every = 2500;
-    if (task == "blocks-4") {
-      // docs/stack.md: four update rounds per 65-step episode (one every 16 env steps); one run
-      // is a few tens of minutes on one core.
-      c.env_steps = 40000;
-      c.warmup_steps = 1300;
-      c.update_every = 16;
-      c.replay_capacity = 1000;
-      c.eval_every = 5000;
-      c.curve_episodes = 10;
-      c.log_every = 1000;
-      c.checkpoint_every = 5000;
-    }
     return c;
   }
   if (name == "smoke") {
@@ -173,3 +251,7 @@ inline Stage2Config stage2_preset(std::string_view name, std::string_view task,
 }
 
 }  // namespace apes
+
+namespace apes::io {
+APES_IO_PRECOMPILED_CONFIG(::apes::Stage2Config)
+}  // namespace apes::io

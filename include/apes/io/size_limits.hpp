@@ -1,6 +1,6 @@
 // Bounds on what a config may ask to allocate (issue 33, section 3; docs/robustness.md): each key
-// is in range on its own (io/stage1_config.hpp, io/stage2_config.hpp), but a config may still ask
-// for a million layers, or widths whose parameters need tens of GB. network_size_problem checks a
+// is in range on its own (the fields() of algo/stage1_config.hpp and algo/stage2_config.hpp), but
+// a config may still ask for a million layers, or widths whose parameters need tens of GB. network_size_problem checks a
 // network's layers, its parameters and the activations of one update against the limits below,
 // before anything is allocated, and names the key.
 #pragma once

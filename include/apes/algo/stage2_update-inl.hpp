@@ -1,0 +1,273 @@
+// apes::Stage2's update: batch assembly, pi's forward pass, the latents' actions, Retrace targets,
+// the critic step and the policy step.
+// Part of apes::Stage2: included by algo/stage2.hpp after the class, never on its own.
+#pragma once
+
+namespace apes {
+
+template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
+requires TaskEnvironment<E> && std::copy_constructible<E>
+const Stage2Losses& Stage2<E, PolicySpec, FlatSpec, M>::update() {
+  const std::size_t B = static_cast<std::size_t>(config_.batch_episodes);
+  sample_.resize(B);
+  replay_.sample(sample_, rng_);
+  batch_.assemble(replay_, sample_);
+  gather_episodes();
+  const MatrixR& x = batch_.template input<CriticIgf>();
+  const MatrixR& valid = batch_.valid();
+
+  // pi at every row (x_0 .. x_L of each episode): logits (and heads) on the policy tape.
+  tape_.clear();
+  nn::zero_grad(trainable_);
+  Forward f = policy_forward();
+  sample_latent_actions(f);
+
+  // --- critic ---------------------------------------------------------------------------
+  exec_a_ = math::tanh(batch_.targets().array()).matrix();
+  concat_into(xa_, x, exec_a_);
+  auto tq = critic_->target_q(xa_);
+  q1_ = *tq[0];
+  q2_ = *tq[1];
+  critic_->latent_q(true, x, std::span<const MatrixR>(az_), lq_);
+  if constexpr (flat) {
+    value1_ = lq_[0];
+    value2_ = lq_[1];
+  } else {
+    value1_ = (weights_.array() * lq_[0].array()).rowwise().sum().matrix();
+    value2_ = (weights_.array() * lq_[1].array()).rowwise().sum().matrix();
+  }
+  log_ratio(f);
+  retrace_targets();
+  losses_.critic = critic_->update(xa_, y_, valid);
+  algo::check_finite("critic",
+                     {{"loss", losses_.critic},
+                      {"mean Retrace target", losses_.target_mean},
+                      {"gradient norm", critic_->last_grad_norm()}},
+                     step_name());
+
+  // --- policy ---------------------------------------------------------------------------
+  policy_step(f, x, valid);
+  critic_->update_targets();
+  ++updates_;
+  return losses_;
+}
+
+template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
+requires TaskEnvironment<E> && std::copy_constructible<E>
+void Stage2<E, PolicySpec, FlatSpec, M>::gather_episodes() {
+  const std::size_t B = sample_.size();
+  const Index T = static_cast<Index>(horizon_);
+  length_.resize(B);
+  terminated_.resize(Index(B));
+  reward_.setZero(Index(B), T);
+  log_mu_.setZero(Index(B), T);
+  for (std::size_t b = 0; b < B; ++b) {
+    const auto& ep = replay_[sample_[b]];
+    length_[b] = static_cast<Index>(ep.length());
+    terminated_(Index(b)) = ep.terminated || !config_.bootstrap_time_limit;
+    for (std::size_t t = 0; t < ep.length(); ++t) {
+      reward_(Index(b), Index(t)) = ep.rewards[t];
+      log_mu_(Index(b), Index(t)) = ep.log_mu[t];
+    }
+  }
+}
+
+template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
+requires TaskEnvironment<E> && std::copy_constructible<E>
+auto Stage2<E, PolicySpec, FlatSpec, M>::policy_forward() -> Forward {
+  Forward f;
+  if constexpr (flat) {
+    f.heads = pi_flat_.forward(tape_, batch_.template input<HighIgf>());
+  } else {
+    f.logits = pi_.high().forward(tape_, batch_.template input<HighIgf>());
+    weights_ = ad::eval::softmax_rows(f.logits.value());
+    if constexpr (reuse_low) {
+      low_heads_ = pi_.low().forward(batch_.template input<LowIgf>(), low_ws_);  // frozen
+    } else {
+      f.heads = pi_.low().forward(tape_, batch_.template input<LowIgf>());
+    }
+  }
+  return f;
+}
+
+template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
+requires TaskEnvironment<E> && std::copy_constructible<E>
+void Stage2<E, PolicySpec, FlatSpec, M>::sample_latent_actions(const Forward& f) {
+  const Index n = batch_.rows();
+  const Tanh& dist = distribution();
+  const std::size_t na = static_cast<std::size_t>(num_actions());
+  eps_.resize(na);
+  uz_.resize(na);
+  az_.resize(na);
+  for (std::size_t zi = 0; zi < na; ++zi) {
+    const Index z = static_cast<Index>(zi);
+    eps_[zi].resize(n, d);
+    uz_[zi].resize(n, d);
+    for (Index i = 0; i < n; ++i)
+      for (Index j = 0; j < d; ++j) {
+        const Real e = static_cast<Real>(rng_.normal());
+        const auto [mu, ls] = head(f, i, z, j);
+        eps_[zi](i, j) = e;
+        uz_[zi](i, j) = mu + math::exp(dist.clip_log_std(ls)) * e;
+      }
+    az_[zi] = math::tanh(uz_[zi].array()).matrix();
+  }
+}
+
+template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
+requires TaskEnvironment<E> && std::copy_constructible<E>
+void Stage2<E, PolicySpec, FlatSpec, M>::log_ratio(const Forward& f) {
+  const Index B = Index(sample_.size()), T = Index(horizon_), S = T + 1;
+  const MatrixR& u = batch_.targets();
+  const Tanh& dist = distribution();
+  ratio_.setZero(B, T);
+  for (Index b = 0; b < B; ++b)
+    for (Index t = 0; t < length_[std::size_t(b)]; ++t) {
+      const Index row = b * S + t;
+      Real lp = 0;
+      if constexpr (flat) {
+        lp = dist.log_prob_row(f.heads.mean.value(), f.heads.log_std.value(), u, row);
+      } else if constexpr (reuse_low) {
+        lp = mixture_log_prob_packed_row<Real>(
+            dist, f.logits.value(), low_heads_, row,
+            std::span<const Real>(u.row(row).data(), std::size_t(d)));
+      } else {
+        packed_.resize(1, 2 * K * d);
+        packed_.leftCols(K * d) = f.heads.mean.value().row(row);
+        packed_.rightCols(K * d) = f.heads.log_std.value().row(row);
+        logit_row_ = f.logits.value().row(row);
+        lp = mixture_log_prob_packed_row<Real>(
+            dist, logit_row_, packed_, 0, std::span<const Real>(u.row(row).data(), std::size_t(d)));
+      }
+      ratio_(b, t) = lp - log_mu_(b, t);
+    }
+}
+
+template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
+requires TaskEnvironment<E> && std::copy_constructible<E>
+void Stage2<E, PolicySpec, FlatSpec, M>::retrace_targets() {
+  const Index B = Index(sample_.size()), T = Index(horizon_), S = T + 1;
+  const Eigen::Map<const MatrixR> q1(q1_.data(), B, S), q2(q2_.data(), B, S);
+  in1_.reward = reward_;
+  in1_.q = q1.leftCols(T);
+  in1_.value = Eigen::Map<const MatrixR>(value1_.data(), B, S);
+  in1_.log_ratio = ratio_;
+  in1_.length = length_;
+  in1_.terminated = std::span<const bool>(terminated_.data(), std::size_t(terminated_.size()));
+  in2_.reward = reward_;
+  in2_.q = q2.leftCols(T);
+  in2_.value = Eigen::Map<const MatrixR>(value2_.data(), B, S);
+  in2_.log_ratio = ratio_;
+  in2_.length = in1_.length;
+  in2_.terminated = in1_.terminated;
+  algo::double_retrace_targets(in1_, in2_, config_.gamma, config_.retrace_lambda, targets_,
+                               scratch_, traces_);
+  y_.setZero(B * S, 1);
+  Eigen::Map<MatrixR>(y_.data(), B, S).leftCols(T) = targets_;
+  double csum = 0, ysum = 0, steps = 0;
+  for (Index b = 0; b < B; ++b)
+    for (Index t = 0; t < length_[std::size_t(b)]; ++t) {
+      csum += config_.retrace_lambda > 0 ? traces_(b, t) / config_.retrace_lambda : 0;
+      ysum += targets_(b, t);
+      ++steps;
+    }
+  losses_.ratio_mean = csum / steps;
+  losses_.target_mean = ysum / steps;
+}
+
+template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
+requires TaskEnvironment<E> && std::copy_constructible<E>
+void Stage2<E, PolicySpec, FlatSpec, M>::policy_step(const Forward& f, const MatrixR& x,
+                                                     const MatrixR& valid) {
+  auto& t = tape_;
+  ad::Var<Real> loss;
+  if constexpr (level == KlLevel::z) {
+    // Q at each latent's (frozen) action: values only, the gradient flows through pi^H(z|x).
+    critic_->latent_q(false, x, std::span<const MatrixR>(az_), lq_);
+    qz_ = lq_[0].cwiseMin(lq_[1]);
+    const MatrixR* prior = nullptr;
+    if constexpr (has_prior) prior = &prior_logits();
+    const auto v =
+        algo::LatentKl<K>{config_.beta_0, config_.beta_u}(t, f.logits, qz_, prior, valid);
+    loss = v.loss;
+    losses_.q_mean = v.q_mean;
+    losses_.kl_uniform = v.kl_uniform;
+    if constexpr (has_prior) losses_.kl_prior = v.kl_prior;
+  } else {
+    // Action level: reparameterised a_z, exact mixture densities.
+    const Real alpha = Real(this->alpha());
+    const Tanh& dist = distribution();
+    const algo::ActionKl objective{config_.beta_0, config_.beta_u, d};
+    std::vector<ad::Var<Real>> terms, logps, qs, logp0s;
+    [[maybe_unused]] ad::Var<Real> l0, h0m, h0s;
+    if constexpr (has_prior) prior_forward(l0, h0m, h0s);
+    const auto xin = t.constant(x);
+    for (int zi = 0; zi < num_actions(); ++zi) {
+      const std::size_t z = static_cast<std::size_t>(zi);
+      ad::Var<Real> u;
+      if constexpr (flat) {
+        u = f.heads.mean +
+            ad::exp(dist.clip_log_std(f.heads.log_std)) * policy_detail::view(t, eps_[z]);
+      } else {
+        u = ad::slice_cols(f.heads.mean, Index(z) * d, d) +
+            ad::exp(dist.clip_log_std(ad::slice_cols(f.heads.log_std, Index(z) * d, d))) *
+                policy_detail::view(t, eps_[z]);
+      }
+      const auto a = ad::tanh(u);
+      const auto qv = critic_->q_fixed(t, ad::concat_cols({xin, a}));
+      const auto qmin = ad::minimum(qv[0], qv[1]);
+      ad::Var<Real> logp;
+      if constexpr (flat) {
+        logp = dist.log_prob(f.heads.mean, f.heads.log_std, u);
+      } else {
+        logp = mixture_log_prob(dist, f.logits, f.heads, u);
+      }
+      ad::Var<Real> term;
+      if constexpr (sac) {
+        term = algo::Temperature<Real>::term(qmin, logp, alpha);
+      } else if constexpr (has_prior) {
+        const auto logp0 = prior_log_prob(l0, h0m, h0s, u);
+        term = objective.term(qmin, logp, &logp0);
+        logp0s.push_back(logp0);
+      } else {
+        term = objective.term(qmin, logp, nullptr);
+      }
+      terms.push_back(term);
+      logps.push_back(logp);
+      qs.push_back(qmin);
+    }
+    ad::Var<Real> total, mean_logp, mean_q, mean_logp0;
+    if constexpr (flat) {
+      total = ad::masked_mean(terms[0], valid);
+      mean_logp = ad::masked_mean(logps[0], valid);
+      mean_q = ad::masked_mean(qs[0], valid);
+    } else {
+      const auto q = ad::softmax_rows(f.logits);
+      total = ad::masked_mean(ad::row_sum(q * ad::concat_cols(terms)), valid);
+      const auto qd = policy_detail::view(t, weights_);
+      mean_logp = ad::masked_mean(ad::row_sum(qd * ad::concat_cols(logps)), valid);
+      mean_q = ad::masked_mean(ad::row_sum(qd * ad::concat_cols(qs)), valid);
+      if constexpr (has_prior)
+        mean_logp0 = ad::masked_mean(ad::row_sum(qd * ad::concat_cols(logp0s)), valid);
+    }
+    loss = -total;
+    const double lp = mean_logp.value()(0, 0);
+    losses_.q_mean = mean_q.value()(0, 0);
+    losses_.kl_uniform = objective.kl_uniform(lp);
+    if constexpr (has_prior) losses_.kl_prior = lp - mean_logp0.value()(0, 0);
+    if constexpr (sac) losses_.alpha = temperature_.step(lp, step_name());
+  }
+  t.backward(loss);
+  const double norm = config_.grad_clip > 0 ? nn::clip_grad_norm(trainable_, config_.grad_clip)
+                                            : nn::grad_norm(trainable_);
+  algo::check_finite("pi",
+                     {{"loss", double(loss.value()(0, 0))},
+                      {"q_mean", losses_.q_mean},
+                      {"kl_prior", losses_.kl_prior},
+                      {"kl_uniform", losses_.kl_uniform},
+                      {"gradient norm", norm}},
+                     step_name());
+  pi_opt_.step(trainable_, tape_.gemm_workspace());
+}
+
+}  // namespace apes

@@ -1,0 +1,4 @@
+// Layer paper/: what names the toolkit's environments and tasks (the paper's presets for
+// CorridorMaze and Stack, their depths); nothing below it knows an environment by name.
+#pragma once
+#include "apes/paper/presets.hpp"
