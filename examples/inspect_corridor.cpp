@@ -32,10 +32,10 @@
 #include <type_traits>
 #include <vector>
 
-#include "apes/apes.hpp"
-#include "apes/io/json_file.hpp"
 #include "apes/algo/stage1_config.hpp"
 #include "apes/algo/stage2_config.hpp"
+#include "apes/apes.hpp"
+#include "apes/io/json_file.hpp"
 
 namespace {
 
@@ -45,6 +45,7 @@ using apes::MatrixR;
 using apes::Real;
 namespace fs = std::filesystem;
 namespace methods = apes::methods;
+namespace paper = apes::paper;
 
 constexpr std::size_t C = 5;       // corridors
 constexpr std::size_t kOther = C;  // an action that enters no corridor
@@ -66,9 +67,9 @@ struct Decisions {  // hallway decisions with `done` corridors of the ordering c
 /// The frozen prior's logits at step k of an episode; empty for a method without a prior.
 using PriorLogits = std::function<void(const apes::data::Episode<E>&, std::size_t, MatrixR&)>;
 
-// Every method of SharedLowLevel has the same pi (methods::Policy) and critic types: the
+// Every method of SharedLowLevel has the same pi (paper::CorridorPolicy) and critic types: the
 // inspection below is compiled once for all of them.
-using Trainer = methods::Transfer<E, methods::Apes>;
+using Trainer = paper::CorridorTransfer<methods::Apes>;
 using Hier = Trainer::Hier;
 using HighIgf = Trainer::HighIgf;
 using LowIgf = Trainer::LowIgf;
@@ -208,8 +209,8 @@ int report(Hier& pi, apes::algo::DoubleCritic<Real>& critic, const PriorLogits& 
 template <class M>
 int inspect(const fs::path& run, const apes::Stage2Config& cfg, const std::string& task,
             const apes::Stage1Modules& stage1, int episodes, std::uint64_t seed) {
-  methods::Transfer<E, M> t(cfg, E::transfer_task(task), &stage1);
-  static_assert(std::is_same_v<typename methods::Transfer<E, M>::Hier, Hier>);
+  paper::CorridorTransfer<M> t(cfg, E::transfer_task(task), &stage1);
+  static_assert(std::is_same_v<typename paper::CorridorTransfer<M>::Hier, Hier>);
   auto& pi = t.policy();
   apes::nn::load_parameters(run / "checkpoint" / "pi_h.params", pi.high().all_parameters());
   apes::nn::ParameterList<Real> q;  // the order Stage2::save_checkpoint writes
@@ -219,7 +220,7 @@ int inspect(const fs::path& run, const apes::Stage2Config& cfg, const std::strin
   }
   apes::nn::load_parameters(run / "checkpoint" / "critic.params", q);
   PriorLogits prior_logits;  // empty: no prior
-  if constexpr (methods::Transfer<E, M>::has_prior) {
+  if constexpr (paper::CorridorTransfer<M>::has_prior) {
     auto& prior = t.prior();
     using P = std::remove_reference_t<decltype(prior)>;
     using PriorIgf = typename P::HighIgf;

@@ -24,14 +24,15 @@
 namespace {
 
 using reach::Reach;
-// The paper's policy (pi^H over a 24-step history, pi^L over the proprioceptive state, K = 10)
-// and its seven priors, instantiated for Reach.
-using Stage1 = apes::methods::trainer_for<apes::Stage1, Reach, apes::methods::Policy,
+// The paper's policy (pi^H over a history of kDepth steps, pi^L over the proprioceptive state,
+// K = 10) and its seven priors, instantiated for Reach. The stage-1 presets' high_depth is 24.
+constexpr std::size_t kDepth = 24;
+using Stage1 = apes::methods::trainer_for<apes::Stage1, Reach, apes::methods::PolicyOfDepth<kDepth>,
                                           apes::methods::Stage1Priors>::type;
 
 template <class M>
 apes::Stage2Result transfer(const apes::Stage2Config& c, const apes::Stage1Modules* modules) {
-  apes::methods::Transfer<Reach, M> trainer(c, Reach::transfer_task("far-right"), modules);
+  apes::methods::Transfer<Reach, M, kDepth> trainer(c, Reach::transfer_task("far-right"), modules);
   trainer.train();
   return trainer.result();
 }
@@ -54,10 +55,11 @@ int main(int argc, char** argv) {
     Stage1 stage1(bc);
     stage1.train();
     const apes::Stage1Result cloned = stage1.evaluate();
-    std::printf("stage 1: %lld updates; the cloned policy returns %.2f on the source tasks "
-                "(expert %.2f, random actions %.2f)\n",
-                static_cast<long long>(cloned.updates), cloned.policy_return_mean,
-                cloned.expert_return_mean, cloned.random_return_mean);
+    std::printf(
+        "stage 1: %lld updates; the cloned policy returns %.2f on the source tasks "
+        "(expert %.2f, random actions %.2f)\n",
+        static_cast<long long>(cloned.updates), cloned.policy_return_mean,
+        cloned.expert_return_mean, cloned.random_return_mean);
     for (const auto& p : cloned.priors)
       std::printf("  prior %-13s KL %.3f  H(m) %.2f log10\n", p.name.c_str(), p.kl,
                   p.mask_entropy_log10);
@@ -78,7 +80,8 @@ int main(int argc, char** argv) {
     if (auto problem = c.validate()) throw apes::Error(*problem, "example config");
     const apes::Stage2Result apes_r = transfer<apes::methods::Apes>(c, &modules);
     const apes::Stage2Result sac_r = transfer<apes::methods::RecSac>(c, nullptr);
-    std::printf("stage 2 on far-right, %lld env steps each:\n", static_cast<long long>(c.env_steps));
+    std::printf("stage 2 on far-right, %lld env steps each:\n",
+                static_cast<long long>(c.env_steps));
     std::printf("  APES    return %.2f +- %.2f  success %.0f%%\n", apes_r.return_mean,
                 apes_r.return_std, 100 * apes_r.success_rate);
     std::printf("  RecSAC  return %.2f +- %.2f  success %.0f%%\n", sac_r.return_mean,

@@ -31,7 +31,7 @@ using apes::MatrixR;
 using apes::Real;
 namespace fs = std::filesystem;
 namespace methods = apes::methods;
-using Stage1 = methods::trainer_for<apes::Stage1, E, methods::Policy, methods::Stage1Priors>::type;
+using Stage1 = apes::paper::CorridorStage1;
 constexpr std::size_t d = E::action_dim;
 
 /// Writes IGF G's input at the last step of `ep` into row 0 of x.

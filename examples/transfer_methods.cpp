@@ -1,6 +1,6 @@
 // The ten methods of the paper as types, composed in code without the `apes` command: one stage-1
 // run trains the policy and every prior at once, then each method's stage-2 trainer
-// (methods::Transfer<E, M>) transfers to semi-sparse-4 on CorridorMaze, and the example prints
+// (paper::CorridorTransfer<M>) transfers to semi-sparse-4 on CorridorMaze, and the example prints
 // each method's stage-2 shape and its return.
 //
 //   build/examples/transfer_methods [METHOD ...]     (default: all ten, smoke-sized, ~1 minute)
@@ -14,14 +14,14 @@
 namespace {
 
 using E = apes::CorridorMaze<>;
-using Stage1 = apes::methods::trainer_for<apes::Stage1, E, apes::methods::Policy,
+using Stage1 = apes::methods::trainer_for<apes::Stage1, E, apes::paper::CorridorPolicy,
                                           apes::methods::Stage1Priors>::type;
 
 template <class M>
 void transfer(const apes::Stage1Modules& modules) {
   apes::Stage2Config c = apes::paper::stage2_preset("smoke", "semi-sparse-4");
   c.env_steps = 2000;
-  apes::methods::Transfer<E, M> trainer(c, E::transfer_task("semi-sparse-4"), &modules);
+  apes::paper::CorridorTransfer<M> trainer(c, E::transfer_task("semi-sparse-4"), &modules);
   trainer.train();
   const apes::Stage2Result r = trainer.result();
   std::printf("%-14s prior %-3s  KL level %s  reuses pi^L %-3s  flat %-3s  return %.2f +- %.2f\n",

@@ -35,7 +35,7 @@ int run_bc(const BcOptions& o) {
         "stage 1 runs on --env corridor or --env stack (the environments with a source-task set "
         "and a scripted expert); got '" +
         o.env + "'");
-  return run_bc_on<CorridorMaze<>, methods::kCorridorDepth>(o);
+  return run_bc_on<CorridorMaze<>, paper::kCorridorDepth>(o);
 }
 
 namespace {

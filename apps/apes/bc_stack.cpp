@@ -10,7 +10,7 @@ namespace apes::cli {
 
 int run_bc_stack(const BcOptions& o) {
   check_stack_task_names();
-  return run_bc_on<stack::Stack, methods::kStackDepth>(o);
+  return run_bc_on<stack::Stack, paper::kStackDepth>(o);
 }
 
 }  // namespace apes::cli

@@ -27,6 +27,11 @@ inline constexpr std::array<std::string_view, 6> kStackSourceTaskNames{
 
 /// The Stack domain's transfer tasks by name (Stack::transfer_task_names; checked likewise).
 inline constexpr std::array<std::string_view, 1> kStackTransferTaskNames{"blocks-4"};
+/// The Stack domain's --env-set keys (EnvironmentSettings<stack::Stack>::kKeys, stack_cli.hpp,
+/// which checks that the two agree), for `apes sweep`'s check of a spec's env_set.
+inline constexpr std::array<std::string_view, 9> kStackSettingNames{
+    "expert_noise", "expert_gain", "over_pad_tolerance", "friction",         "finger_force",
+    "finger_speed", "substeps",    "substep_dt",         "solver_iterations"};
 
 /// What a subcommand says for --env stack in an apes built without the Stack domain.
 [[noreturn]] inline void no_stack_domain() {

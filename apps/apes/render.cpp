@@ -30,9 +30,11 @@
 #include <string>
 #include <vector>
 
+#include "../trainers/stack.hpp"
 #include "command.hpp"
 #include "environments.hpp"
 #include "stack_cli.hpp"
+#include "transfer_impl.hpp"
 
 namespace apes::cli {
 namespace {
@@ -46,6 +48,7 @@ struct RenderOptions {
   std::string out;
   int width = 640;
   int height = 480;
+  std::string policy;  // a stage-2 run on stack: draw its trained policy instead of the expert
 };
 
 // --- materials --------------------------------------------------------------------------------
@@ -334,16 +337,15 @@ nlohmann::json state_json(const Stack& env, std::size_t t, double reward) {
   return s;
 }
 
-int run_render(const RenderOptions& o) {
-  if (o.env != kStackName)
-    throw UsageError("apes render draws --env stack only (got '" + o.env + "')");
-  if (o.out.empty()) throw UsageError("--out DIR is required");
-  check_stack_task_names();
-  Stack env;
-  const std::string task = resolve_task<Stack>(o.task, o.env);
+/// Draws one episode of `env` (reset already, its first observation taken) with `next()` giving
+/// each action and `after(action, step)` told of each step: PNG snapshots at the start, each
+/// placed block, each carry (the expert's segments; with `carry_labels`) or every 16 steps (a
+/// policy's), and the end, and DIR/trajectory.json. `about` goes into trajectory.json.
+template <class Next, class After>
+int draw_episode(Stack& env, const RenderOptions& o, nlohmann::json about, Next&& next,
+                 After&& after, bool carry_labels) {
   const std::filesystem::path dir(o.out);
   std::filesystem::create_directories(dir);
-
   nlohmann::json frames = nlohmann::json::array();
   auto snapshot = [&](std::size_t t, const std::string& label) {
     char name[64];
@@ -355,22 +357,19 @@ int run_render(const RenderOptions& o) {
     frames.push_back({{"t", t}, {"label", label}, {"file", name}});
     std::printf("  %s\n", path.c_str());
   };
-
-  // The first episode of `apes expert` with the same task and seed.
-  Rng rng(o.seed);
-  select_task(env, task, rng);
-  env.reset(rng);
   nlohmann::json steps = nlohmann::json::array();
   steps.push_back(state_json(env, 0, 0));
-  std::printf("apes render: %s / %s, seed %llu, %dx%d\n", o.env.c_str(),
+  std::printf("apes render: %s / %s, seed %llu, %dx%d%s\n", o.env.c_str(),
               Stack::task_name(env.task()).c_str(), static_cast<unsigned long long>(o.seed),
-              o.width, o.height);
+              o.width, o.height, o.policy.empty() ? "" : (", policy of " + o.policy).c_str());
   snapshot(0, "start");
   double ret = 0;
   std::size_t carried = 0;  // blocks lifted clear so far (including retries)
   for (std::size_t t = 1; t <= env.horizon(); ++t) {
     const stack::ExpertSegment before = env.expert_segment();
-    const auto s = env.step(env.expert_action(rng));
+    const Stack::Action a = next();
+    const auto s = env.step(a);
+    after(a, s);
     ret += static_cast<double>(s.reward);
     steps.push_back(state_json(env, t, static_cast<double>(s.reward)));
     if (s.done()) {
@@ -378,12 +377,13 @@ int run_render(const RenderOptions& o) {
       break;
     }
     if (s.reward > 0) snapshot(t, "placed-" + std::to_string(env.progress()));
-    if (before != stack::ExpertSegment::over_pad &&
+    if (carry_labels && before != stack::ExpertSegment::over_pad &&
         env.expert_segment() == stack::ExpertSegment::over_pad)
       snapshot(t, "carry-" + std::to_string(++carried));
+    if (!carry_labels && t % 16 == 0 && s.reward <= 0) snapshot(t, "step");
   }
 
-  nlohmann::json j;
+  nlohmann::json& j = about;
   j["env"] = o.env;
   j["task"] = Stack::task_name(env.task());
   j["seed"] = o.seed;
@@ -405,9 +405,111 @@ int run_render(const RenderOptions& o) {
   return 0;
 }
 
+/// The settings a stage-2 run recorded (run.json's env_settings, when it was given any), as
+/// --env-set items.
+std::vector<std::string> recorded_env_sets(const nlohmann::json& run) {
+  std::vector<std::string> sets;
+  if (!run.contains("env_settings")) return sets;
+  const nlohmann::json& e = run.at("env_settings");
+  for (const auto& k : EnvironmentSettings<Stack>::kKeys)
+    if (e.contains(std::string(k.name)))
+      sets.push_back(std::string(k.name) + "=" + e.at(std::string(k.name)).dump());
+  return sets;
+}
+
+/// --policy RUNDIR: a stage-2 run's policy as its training state holds it (the run's last state:
+/// at its end for a finished run), acting on the run's task with its environment settings, sampled
+/// actions or (the run's eval_deterministic) argmax z and mean actions.
+int render_policy(const RenderOptions& o) {
+  const std::filesystem::path run_dir(o.policy);
+  nlohmann::json run;
+  Stage2Config cfg;
+  try {
+    run = io::read_json(run_dir / "run.json");
+    io::load_config(run_dir / "config.json", cfg);
+  } catch (const Error& e) {
+    throw UsageError(std::string("--policy: not a stage-2 run: ") + e.what());
+  }
+  if (run.value("env", "") != kStackName)
+    throw UsageError("--policy: the run was made on environment " + run.value("env", "?") +
+                     ", not stack (" + (run_dir / "run.json").string() + ")");
+  if (!o.task.empty() && o.task != cfg.task)
+    throw UsageError("--policy draws the run's own task " + cfg.task + "; leave out --task " +
+                     o.task);
+  if (!std::filesystem::is_directory(run_dir / kStateFolder))
+    throw UsageError("--policy: the run has no training state (" +
+                     (run_dir / kStateFolder).string() +
+                     "): it was made with checkpoint_every 0, or its files were removed");
+  // Nobody writes the run (or its stage-1 run) while its files are read.
+  const FolderLock lock = FolderLock::shared(
+      run_dir, kRunLockFile, "--policy: an apes process is writing this run; wait for it to end");
+  const Stack environment = EnvironmentSettings<Stack>::make(recorded_env_sets(run), o.env);
+  const std::string method = run.value("method", "");
+  bool known = false;
+  int code = 0;
+  methods::with_method(methods::All{}, method, [&](auto tag) {
+    using M = typename decltype(tag)::type;
+    known = true;
+    const bool needs_stage1 = methods::needs_stage1_v<M> || cfg.pretrained_high_level;
+    Stage1Modules modules;
+    FolderLock from_lock;
+    if (needs_stage1) {
+      const std::string from = run.value("from", "");
+      if (std::filesystem::is_directory(from))
+        from_lock = FolderLock::shared(from, kRunLockFile,
+                                       "--policy: an apes process is writing the run's stage-1 "
+                                       "run; wait for it to end");
+      modules = transfer_detail::stage1_modules(from, o.env);
+    }
+    methods::Transfer<Stack, M, paper::kStackDepth> trainer(
+        cfg, Stack::transfer_task(cfg.task), needs_stage1 ? &modules : nullptr, environment);
+    try {
+      trainer.load_state(
+          open_state(run_dir, io::CheckpointKind{"apes.stage2-state", 1, std::string(kStackName)}));
+    } catch (const std::exception& e) {
+      throw UsageError(std::string("--policy: cannot load the training state: ") + e.what());
+    }
+    data::Episode<Stack> ep;
+    Rng rng(o.seed);
+    Stack env = trainer.begin_episode(ep, rng);
+    nlohmann::json about = {{"policy",
+                             {{"run", o.policy},
+                              {"method", method},
+                              {"env_steps", trainer.env_steps()},
+                              {"deterministic", cfg.eval_deterministic}}}};
+    code = draw_episode(
+        env, o, std::move(about), [&] { return trainer.action(ep, cfg.eval_deterministic, rng); },
+        [&](const Stack::Action& a, const auto& s) {
+          ep.actions.push_back(a);
+          ep.observations.push_back(s.observation);
+        },
+        false);
+  });
+  if (!known) throw UsageError("--policy: the run names an unknown method '" + method + "'");
+  return code;
+}
+
+int run_render(const RenderOptions& o) {
+  if (o.env != kStackName)
+    throw UsageError("apes render draws --env stack only (got '" + o.env + "')");
+  if (o.out.empty()) throw UsageError("--out DIR is required");
+  check_stack_task_names();
+  if (!o.policy.empty()) return render_policy(o);
+  Stack env;
+  const std::string task = resolve_task<Stack>(o.task, o.env);
+  // The first episode of `apes expert` with the same task and seed.
+  Rng rng(o.seed);
+  select_task(env, task, rng);
+  env.reset(rng);
+  return draw_episode(
+      env, o, nlohmann::json::object(), [&] { return env.expert_action(rng); },
+      [](const Stack::Action&, const auto&) {}, true);
+}
+
 void setup_render(CLI::App& app, Outcome& outcome) {
-  CLI::App* cmd = app.add_subcommand(
-      "render", "Draw PNG snapshots of an expert episode of the Stack domain and record it.");
+  CLI::App* cmd = app.add_subcommand("render",
+                                     "Draw PNG snapshots of an episode of the Stack domain (the "
+                                     "expert, or a trained policy) and record it.");
   auto opt = std::make_shared<RenderOptions>();
   cmd->add_option("--env", opt->env, "Environment (stack only)")->capture_default_str();
   cmd->add_option("--task", opt->task,
@@ -423,12 +525,16 @@ void setup_render(CLI::App& app, Outcome& outcome) {
   cmd->add_option("--height", opt->height, "Image height in pixels")
       ->check(CLI::Range(16, 4096))
       ->capture_default_str();
+  cmd->add_option("--policy", opt->policy,
+                  "Draw the trained policy of this stage-2 run on stack (its training state) "
+                  "instead of the expert, on the run's task and settings");
   cmd->footer(
       "Writes DIR/frame-<step>-<label>.png (start, carry-k, placed-k, end) and\n"
       "DIR/trajectory.json (gripper, fingers and blocks per step; tools/stack_trajectory.py "
       "plots it).\n"
       "Example:\n"
-      "  apes render --env stack --task blocks-4 --seed 1 --out runs/render");
+      "  apes render --env stack --task blocks-4 --seed 1 --out runs/render\n"
+      "  apes render --env stack --policy runs/stack/blocks-4/apes/seed-0 --out runs/render-apes");
   cmd->callback([opt, &outcome] { run("render", outcome, [&] { return run_render(*opt); }); });
 }
 

@@ -32,6 +32,8 @@ struct RunOptions {
   std::string preset = "quick";
   std::uint64_t seed = 0;
   std::string out;
+  std::vector<std::string>
+      env_sets;  // --env-set KEY=VALUE: the environment's settings, both stages
   bool overwrite = false;
 };
 
@@ -102,6 +104,7 @@ int run_both(const RunOptions& o) {
   b.seed = o.seed;
   b.seed_given = true;
   b.out = bc.string();
+  b.env_sets = o.env_sets;
   continue_or_replace(bc, RunKind::stage1, o.overwrite, b);
   if (b.resume) {
     check_stage1_options(bc, o);
@@ -122,6 +125,7 @@ int run_both(const RunOptions& o) {
     t.seed = o.seed;
     t.seed_given = true;
     t.out = (out / m).string();
+    t.env_sets = o.env_sets;
     t.quiet_table = true;
     continue_or_replace(out / m, RunKind::stage2, o.overwrite, t);
     results.push_back(run_stage(t, run_transfer));
@@ -166,6 +170,9 @@ void setup_run(CLI::App& app, Outcome& outcome) {
       ->check(whole_number())
       ->capture_default_str();
   cmd->add_option("--out", opt->out, "Output directory")->required();
+  cmd->add_option("--env-set", opt->env_sets,
+                  "Set one of the environment's settings for both stages: --env-set "
+                  "expert_noise=0.2 (stack; repeatable; an unknown key is refused with the list)");
   cmd->add_flag("--overwrite", opt->overwrite,
                 "Replace the runs in DIR (each stays until its replacement has written its first "
                 "training state). Without it, finished runs of the same options are reused and "

@@ -96,6 +96,11 @@ inline void check_stack_task_names() {
   same = same && std::equal(transfer.begin(), transfer.end(), kStackTransferTaskNames.begin(),
                             kStackTransferTaskNames.end());
   check(same, "kStack*TaskNames (apps/apes/environments.hpp) differ from Stack's tasks");
+  const auto& keys = EnvironmentSettings<stack::Stack>::kKeys;
+  same = std::size(keys) == kStackSettingNames.size();
+  for (std::size_t i = 0; same && i < kStackSettingNames.size(); ++i)
+    same = keys[i].name == kStackSettingNames[i];
+  check(same, "kStackSettingNames (apps/apes/environments.hpp) differ from Stack's --env-set keys");
 }
 
 }  // namespace apes::cli

@@ -144,7 +144,7 @@ nlohmann::json run_transfer(const TransferOptions& o) {
         "stage 2 runs on --env corridor (transfer tasks sparse-2 and semi-sparse-4) or --env "
         "stack (blocks-4); got '" +
         t.env + "'");
-  return run_transfer_on<CorridorMaze<>, methods::kCorridorDepth>(t);
+  return run_transfer_on<CorridorMaze<>, paper::kCorridorDepth>(t);
 }
 
 }  // namespace apes::cli

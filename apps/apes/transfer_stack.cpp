@@ -11,7 +11,7 @@ namespace apes::cli {
 
 nlohmann::json run_transfer_stack(const TransferOptions& o) {
   check_stack_task_names();
-  return run_transfer_on<stack::Stack, methods::kStackDepth>(o);
+  return run_transfer_on<stack::Stack, paper::kStackDepth>(o);
 }
 
 }  // namespace apes::cli

@@ -1,4 +1,4 @@
-// save_state() and load_state() of the precompiled trainers (apes/methods/trainers.hpp, and
+// save_state() and load_state() of the precompiled trainers (apes/paper/corridor.hpp, and
 // stack.hpp beside this file) for io's checkpoint types, the ones the `apes` command writes and
 // reads its training state with. They are member templates, which an explicit instantiation of
 // the class leaves out; without this list every translation unit that saves or resumes a run
@@ -7,7 +7,7 @@
 #pragma once
 
 #include "apes/io/checkpoint.hpp"
-#include "apes/methods/trainers.hpp"
+#include "apes/paper/corridor.hpp"
 
 // Variadic: a trainer's type holds commas, which split it into several arguments here.
 #define APES_TRAINER_STATE(KEYWORD, ...)                                              \

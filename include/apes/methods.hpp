@@ -2,4 +2,3 @@
 #pragma once
 #include "apes/methods/priors.hpp"
 #include "apes/methods/registry.hpp"
-#include "apes/methods/trainers.hpp"

@@ -11,6 +11,7 @@
 #include "apes/algo.hpp"
 #include "apes/env/corridor_maze.hpp"
 #include "apes/methods.hpp"
+#include "apes/paper/corridor.hpp"
 #include "apes/paper/presets.hpp"
 #include "counting.hpp"
 
@@ -24,7 +25,7 @@ template <class M>
 void check_collection(const char* task) {
   apes::Stage2Config c = apes::paper::stage2_preset("smoke", task);
   c.seed = 4;
-  apes::methods::Transfer<E, M> t(c, E::transfer_task(task), nullptr);
+  apes::paper::CorridorTransfer<M> t(c, E::transfer_task(task), nullptr);
   for (int i = 0; i < 8; ++i) t.collect_episode([] {});  // warm-up
   std::array<long, 1024> after{};  // the count after each step of one episode
   std::size_t steps = 0;

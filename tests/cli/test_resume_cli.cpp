@@ -36,6 +36,7 @@
 #include "apes/algo/stage1_config.hpp"
 #include "apes/algo/stage2_config.hpp"
 #include "apes/methods.hpp"
+#include "apes/paper/corridor.hpp"
 
 extern char** environ;
 
@@ -148,7 +149,7 @@ std::vector<std::string> split_args(const std::string& s) {
 }
 
 using E = apes::CorridorMaze<>;
-using Stage1Trainer = apes::methods::trainer_for<apes::Stage1, E, apes::methods::Policy,
+using Stage1Trainer = apes::methods::trainer_for<apes::Stage1, E, apes::paper::CorridorPolicy,
                                                  apes::methods::Stage1Priors>::type;
 
 /// A smoke stage-1 run for the stage-2 tests of this process.
@@ -326,7 +327,7 @@ TEST_CASE("a NaN in a critic stops apes transfer naming the module, the loss and
   apes::Stage2Config cfg;
   apes::io::load_config(dir / "config.json", cfg);
   const auto modules = apes::Stage1Modules::of(bc, resume_bc_run() / "checkpoint");
-  apes::methods::Transfer<E, apes::methods::Apes> t(cfg, E::transfer_task("sparse-2"), &modules);
+  apes::paper::CorridorTransfer<apes::methods::Apes> t(cfg, E::transfer_task("sparse-2"), &modules);
   t.load_state(apes::io::Checkpoint::open(dir / "state", {"apes.stage2-state", 1, "corridor"}));
   CHECK(t.env_steps() >= 300);  // the first episode end at or after env step 300
   CHECK(t.env_steps() < 360);

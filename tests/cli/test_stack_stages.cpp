@@ -9,6 +9,8 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "../support/run_cli.hpp"
 
@@ -84,11 +86,13 @@ TEST_CASE("apes bc --env stack writes a stage-1 run of depth 5 with every prior"
   const auto again = stack_stages_scratch("bc-again");
   REQUIRE(cli(kBc + quoted(again)).code == 0);
   CHECK(without_wall_clock(read_json(again / "result.json")) == without_wall_clock(r));
-  CHECK(file_bytes(again / "attention.json") == file_bytes(stack_stages_bc_run() / "attention.json"));
+  CHECK(file_bytes(again / "attention.json") ==
+        file_bytes(stack_stages_bc_run() / "attention.json"));
   fs::remove_all(again);
 }
 
-TEST_CASE("apes bc/transfer --env-set: the environment's settings reach training and are recorded") {
+TEST_CASE(
+    "apes bc/transfer --env-set: the environment's settings reach training and are recorded") {
   // The paper's expert noise: other demonstrations, so another clone, and the run says so.
   const auto noisy = stack_stages_scratch("bc-noise");
   const auto r = cli(kBc + quoted(noisy) + " --env-set expert_noise=0.2 --env-set substeps=15");
@@ -107,11 +111,35 @@ TEST_CASE("apes bc/transfer --env-set: the environment's settings reach training
   CHECK(file_bytes(noisy / "result.json") == before);
   // Stage 2 takes them too (recorded in run.json only when given).
   const auto t = stack_stages_scratch("transfer-friction");
-  const auto tr = cli(kTransfer + "--method rec-sac --seed 1 --env-set friction=0.8 --out " +
-                      quoted(t));
+  const auto tr =
+      cli(kTransfer + "--method rec-sac --seed 1 --env-set friction=0.8 --out " + quoted(t));
   INFO(tr.out);
   REQUIRE(tr.code == 0);
   CHECK(read_json(t / "run.json").at("env_settings").at("friction").get<double>() == 0.8);
+  // apes render --policy draws the run's trained policy from its training state, the same
+  // episode for the same seed; what is not a stage-2 run of stack is refused.
+  const auto pics = stack_stages_scratch("render-policy");
+  for (const char* sub : {"a", "b"}) {
+    const auto p = cli("render --env stack --width 64 --height 48 --seed 3 --policy " + quoted(t) +
+                       " --out " + quoted(pics / sub));
+    INFO(p.out);
+    REQUIRE(p.code == 0);
+    CHECK(fs::exists(pics / sub / "frame-00-start.png"));
+  }
+  const auto traj = read_json(pics / "a" / "trajectory.json");
+  CHECK(traj.at("policy").at("method") == "rec-sac");
+  CHECK(traj.at("task") == "blocks-4");
+  CHECK(traj.at("steps").size() >= 2);
+  CHECK(traj == read_json(pics / "b" / "trajectory.json"));
+  const auto not_stage2 = cli("render --env stack --policy " + quoted(stack_stages_bc_run()) +
+                              " --out " + quoted(pics / "c"));
+  CHECK(not_stage2.code == 2);
+  CHECK(has(not_stage2.out, "--policy"));
+  const auto other_task = cli("render --env stack --task source-0-1 --policy " + quoted(t) +
+                              " --out " + quoted(pics / "c"));
+  CHECK(other_task.code == 2);
+  CHECK(has(other_task.out, "leave out --task"));
+  fs::remove_all(pics);
   // Bad settings: a usage error naming the problem, and nothing written.
   const auto bad = stack_stages_scratch("bc-bad");
   for (const std::string& item :
@@ -124,8 +152,8 @@ TEST_CASE("apes bc/transfer --env-set: the environment's settings reach training
     CHECK(!fs::exists(bad / "config.json"));
   }
   CHECK(has(cli(kBc + quoted(bad) + " --env-set tube=3").out, "valid settings: expert_noise"));
-  const auto corridor = cli("bc --env corridor --preset smoke --out " + quoted(bad) +
-                            " --env-set expert_noise=0.2");
+  const auto corridor =
+      cli("bc --env corridor --preset smoke --out " + quoted(bad) + " --env-set expert_noise=0.2");
   CHECK(corridor.code == 2);
   CHECK(has(corridor.out, "has no settings"));
   CHECK(!fs::exists(bad / "config.json"));
@@ -138,7 +166,7 @@ TEST_CASE("apes run --env stack does both stages on blocks-4 beside the paper's 
   const auto dir = stack_stages_scratch("run");
   const auto r =
       cli("run --env stack --method apes --method rec-sac --preset smoke --seed 1 --out " +
-          quoted(dir));
+          quoted(dir) + " --env-set expert_noise=0.05");
   INFO(r.out);
   REQUIRE(r.code == 0);
   CHECK(has(r.out, "APES end to end on stack blocks-4"));
@@ -161,12 +189,24 @@ TEST_CASE("apes run --env stack does both stages on blocks-4 beside the paper's 
   CHECK(read_json(dir / "apes" / "result.json").at("paper").at("mean") == 3.36);
   CHECK(read_json(dir / "rec-sac" / "result.json").at("paper").at("mean") == 0.01);
   CHECK(read_json(dir / "bc" / "result.json").at("env") == "stack");
+  // --env-set reaches both stages, and each records it.
+  CHECK(read_json(dir / "bc" / "env.json").at("expert_noise").get<double>() == 0.05);
+  for (const char* m : {"apes", "rec-sac"})
+    CHECK(read_json(dir / m / "run.json").at("env_settings").at("expert_noise").get<double>() ==
+          0.05);
+  // Run again with other settings: refused, naming the file, the runs as they were.
+  const auto again =
+      cli("run --env stack --method apes --preset smoke --seed 1 --out " + quoted(dir));
+  CHECK(again.code == 2);
+  CHECK(has(again.out, "env.json"));
   fs::remove_all(dir);
 }
 
 TEST_CASE("apes transfer --env stack gives a bit-identical result.json for a seed") {
-  const auto a = stack_stages_scratch("det-a"), b = stack_stages_scratch("det-b"), c = stack_stages_scratch("det-c");
-  const std::string args = kTransfer + "--method apes-h1 --from " + quoted(stack_stages_bc_run()) + " --out ";
+  const auto a = stack_stages_scratch("det-a"), b = stack_stages_scratch("det-b"),
+             c = stack_stages_scratch("det-c");
+  const std::string args =
+      kTransfer + "--method apes-h1 --from " + quoted(stack_stages_bc_run()) + " --out ";
   REQUIRE(cli(args + quoted(a) + " --seed 3").code == 0);
   REQUIRE(cli(args + quoted(b) + " --seed 3").code == 0);
   REQUIRE(cli(args + quoted(c) + " --seed 4").code == 0);
@@ -183,9 +223,7 @@ TEST_CASE("apes bc --env stack --resume refuses a run made with other environmen
   const auto before = file_bytes(copy / "result.json");
   auto env = read_json(copy / "env.json");
   env["expert_noise"] = 0.07;  // as if the demonstrations had been made with the earlier noise
-  {
-    std::ofstream(copy / "env.json") << env.dump(2) << "\n";
-  }
+  { std::ofstream(copy / "env.json") << env.dump(2) << "\n"; }
   const auto refused = cli(kBc + quoted(copy) + " --resume");
   INFO(refused.out);
   CHECK(refused.code == 2);
@@ -223,8 +261,8 @@ TEST_CASE("interrupted stack runs resumed with --resume end as uninterrupted one
     for (const char* method : {"apes", "rec-sac"}) {
       INFO(method);
       const auto whole = stack_stages_scratch("tr-whole"), cut = stack_stages_scratch("tr-cut");
-      const std::string common =
-          kTransfer + "--method " + method + " --seed 5 --from " + quoted(stack_stages_bc_run()) + " --out ";
+      const std::string common = kTransfer + "--method " + method + " --seed 5 --from " +
+                                 quoted(stack_stages_bc_run()) + " --out ";
       REQUIRE(cli(common + quoted(whole)).code == 0);
       const auto stopped = cli(common + quoted(cut) + " --inject-nan 200");
       INFO(stopped.out);
@@ -246,7 +284,8 @@ TEST_CASE("interrupted stack runs resumed with --resume end as uninterrupted one
 
 TEST_CASE(
     "a stage-1 run of another env, or a corridor task, is refused on stack with exit code 2") {
-  const auto corridor_bc = stack_stages_scratch("corridor-bc"), out = stack_stages_scratch("refused");
+  const auto corridor_bc = stack_stages_scratch("corridor-bc"),
+             out = stack_stages_scratch("refused");
   REQUIRE(cli("bc --env corridor --preset smoke --seed 1 --out " + quoted(corridor_bc)).code == 0);
   struct Case {
     std::string args, message;
@@ -294,6 +333,32 @@ TEST_CASE("apes sweep plans and runs stack groups") {
             "transfer --env stack --task blocks-4 --method apes --from bc/stack/seed-0 "
             "--preset smoke --seed 0 --out stack/blocks-4/apes/seed-0"));
   CHECK(has(plan.out, "4 runs"));
+  // A group's environment settings go to its stage-1 runs (under its stage1_tag) and its
+  // transfers; checked by name before anything runs.
+  std::ofstream(dir / "env-set.json") << R"({"name": "x", "preset": "smoke", "groups": [
+    {"env": "stack", "tasks": ["blocks-4"], "methods": ["apes"], "tag": "noise-02",
+     "stage1_tag": "noise-02", "env_set": ["expert_noise=0.2"]}]})";
+  auto e =
+      cli("sweep " + quoted(dir / "env-set.json") + " --out " + quoted(dir / "x") + " --dry-run");
+  INFO(e.out);
+  CHECK(e.code == 0);
+  CHECK(has(e.out, "--out bc/stack@noise-02/seed-0 --env-set expert_noise=0.2"));
+  CHECK(has(e.out, "--out stack/blocks-4/apes@noise-02/seed-0 --env-set expert_noise=0.2"));
+  for (const auto& [group, message] : std::vector<std::pair<std::string, std::string>>{
+           {R"({"env": "stack", "env_set": ["expert_noise=0.2"]})", "need a stage1_tag"},
+           {R"({"env": "stack", "stage1_tag": "t", "env_set": ["tube=3"]})",
+            "stack has no setting 'tube'; valid settings: expert_noise"},
+           {R"({"env": "stack", "stage1_tag": "t", "env_set": ["expert_noise"]})",
+            "is not KEY=VALUE"},
+           {R"({"env": "corridor", "stage1_tag": "t", "env_set": ["expert_noise=0.2"]})",
+            "environment 'corridor' has no settings"}}) {
+    std::ofstream(dir / "bad-env-set.json") << R"({"name": "x", "groups": [)" << group << "]}";
+    e = cli("sweep " + quoted(dir / "bad-env-set.json") + " --out " + quoted(dir / "x") +
+            " --dry-run");
+    INFO(group << ": " << e.out);
+    CHECK(e.code == 2);
+    CHECK(has(e.out, message));
+  }
   // A corridor task in a stack group, and an override that no stack preset knows.
   std::ofstream(dir / "bad-task.json")
       << R"({"name": "x", "groups": [{"env": "stack", "tasks": ["sparse-2"], "methods": ["apes"]}]})";

@@ -7,10 +7,11 @@
 #include "apes/algo.hpp"
 #include "apes/env/corridor_maze.hpp"
 #include "apes/methods.hpp"
+#include "apes/paper/corridor.hpp"
 
 namespace {
 using E = apes::CorridorMaze<>;
-using Trainer = apes::methods::trainer_for<apes::Stage1, E, apes::methods::Policy,
+using Trainer = apes::methods::trainer_for<apes::Stage1, E, apes::paper::CorridorPolicy,
                                            apes::methods::Stage1Priors>::type;
 }  // namespace
 

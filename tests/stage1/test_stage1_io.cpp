@@ -13,11 +13,12 @@
 #include "apes/env/corridor_maze.hpp"
 #include "apes/algo/stage1_config.hpp"
 #include "apes/methods.hpp"
+#include "apes/paper/corridor.hpp"
 #include "../support/run_cli.hpp"
 
 namespace {
 using E = apes::CorridorMaze<>;
-using Trainer = apes::methods::trainer_for<apes::Stage1, E, apes::methods::Policy,
+using Trainer = apes::methods::trainer_for<apes::Stage1, E, apes::paper::CorridorPolicy,
                                            apes::methods::Stage1Priors>::type;
 
 apes::Stage1Config tiny(std::uint64_t seed) {

@@ -9,6 +9,7 @@
 #include "apes/algo.hpp"
 #include "apes/env/corridor_maze.hpp"
 #include "apes/methods.hpp"
+#include "apes/paper/corridor.hpp"
 #include "apes/paper/presets.hpp"
 
 namespace {
@@ -32,7 +33,7 @@ struct DefaultMaze : ScaledMaze {
 };
 static_assert(apes::TaskEnvironment<ScaledMaze> && apes::ExpertEnvironment<ScaledMaze>);
 
-using ScaledStage1 = apes::Stage1<ScaledMaze, apes::methods::Policy, apes::methods::Apes>;
+using ScaledStage1 = apes::Stage1<ScaledMaze, apes::paper::CorridorPolicy, apes::methods::Apes>;
 
 apes::Stage1Result scaled_stage1(apes::Real factor) {
   apes::Stage1Config c = apes::stage1_preset("smoke");
@@ -60,7 +61,8 @@ TEST_CASE("stage 1 copies the environment it is given: its settings reach every 
         Approx(3 * one.source_tasks[0].expert_return_mean));
 }
 
-TEST_CASE("stage 2 copies the environment it is given, and a copy of the default one changes nothing") {
+TEST_CASE(
+    "stage 2 copies the environment it is given, and a copy of the default one changes nothing") {
   apes::Stage2Config c = apes::paper::stage2_preset("smoke", "sparse-2");
   c.seed = 2;
   const auto task = apes::CorridorMaze<>::transfer_task("sparse-2");
@@ -68,7 +70,8 @@ TEST_CASE("stage 2 copies the environment it is given, and a copy of the default
   // on one given by value: the same run, bit for bit. (The same instantiation on both sides: the
   // library's precompiled trainers are compiled at another optimisation level than this test, so
   // their bits are compared by scripts/same-numbers.sh instead.)
-  using T = apes::methods::Transfer<DefaultMaze, apes::methods::RecSac>;
+  using T =
+      apes::methods::Transfer<DefaultMaze, apes::methods::RecSac, apes::paper::kCorridorDepth>;
   T plain(c, task);
   plain.train();
   T same(c, task, nullptr, DefaultMaze());
@@ -81,7 +84,8 @@ TEST_CASE("stage 2 copies the environment it is given, and a copy of the default
   CHECK(la == lb);
   // A factor of 0 reaches collection and evaluation of an environment without a default
   // constructor: nothing is ever rewarded.
-  apes::methods::Transfer<ScaledMaze, apes::methods::RecSac> zero(c, task, nullptr, ScaledMaze(0));
+  apes::methods::Transfer<ScaledMaze, apes::methods::RecSac, apes::paper::kCorridorDepth> zero(
+      c, task, nullptr, ScaledMaze(0));
   zero.train();
   CHECK(zero.result().return_mean == 0);
   REQUIRE(!zero.result().curve.empty());

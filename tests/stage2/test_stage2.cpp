@@ -14,11 +14,12 @@
 #include "apes/algo.hpp"
 #include "apes/env/corridor_maze.hpp"
 #include "apes/methods.hpp"
+#include "apes/paper/corridor.hpp"
 #include "apes/paper/presets.hpp"
 
 namespace {
 using E = apes::CorridorMaze<>;
-using Stage1Trainer = apes::methods::trainer_for<apes::Stage1, E, apes::methods::Policy,
+using Stage1Trainer = apes::methods::trainer_for<apes::Stage1, E, apes::paper::CorridorPolicy,
                                                  apes::methods::Stage1Priors>::type;
 
 /// A smoke stage-1 run, trained once and shared by the tests of this file.
@@ -42,7 +43,7 @@ template <class M>
 void smoke_run(const std::string& task) {
   apes::Stage2Config c = apes::paper::stage2_preset("smoke", task);
   c.seed = 1;
-  apes::methods::Transfer<E, M> t(c, E::transfer_task(task), &stage1());
+  apes::paper::CorridorTransfer<M> t(c, E::transfer_task(task), &stage1());
   // The first update after collecting with an unchanged policy: pi = mu, every trace is lambda.
   while (t.env_steps() < c.warmup_steps) t.collect_episode([] {});
   const apes::Stage2Losses first = t.update();
@@ -101,10 +102,10 @@ TEST_CASE("stage 2 smoke runs on semi-sparse-4 for a latent and an action-level 
 
 TEST_CASE("a method that reuses stage-1 modules needs the stage-1 run") {
   apes::Stage2Config c = apes::paper::stage2_preset("smoke", "sparse-2");
-  using T = apes::methods::Transfer<E, apes::methods::Apes>;
+  using T = apes::paper::CorridorTransfer<apes::methods::Apes>;
   CHECK_THROWS_WITH(T(c, E::transfer_task("sparse-2"), nullptr),
                     Catch::Contains("reuses stage-1 modules"));
-  using R = apes::methods::Transfer<E, apes::methods::RecSac>;
+  using R = apes::paper::CorridorTransfer<apes::methods::RecSac>;
   CHECK_NOTHROW(R(c, E::transfer_task("sparse-2"), nullptr));
 }
 
@@ -112,7 +113,7 @@ TEST_CASE("a stage-1 checkpoint with other module sizes is rejected with the fil
   apes::Stage1Modules wrong = stage1();
   wrong.low_hidden = {64, 64};
   apes::Stage2Config c = apes::paper::stage2_preset("smoke", "sparse-2");
-  using T = apes::methods::Transfer<E, apes::methods::ApesH1>;
+  using T = apes::paper::CorridorTransfer<apes::methods::ApesH1>;
   CHECK_THROWS_WITH(T(c, E::transfer_task("sparse-2"), &wrong), Catch::Contains("pi_l.params"));
 }
 
@@ -120,7 +121,7 @@ TEST_CASE("the same seed gives the same stage-2 run, another seed another") {
   auto run = [](std::uint64_t seed) {
     apes::Stage2Config c = apes::paper::stage2_preset("smoke", "semi-sparse-4");
     c.seed = seed;
-    apes::methods::Transfer<E, apes::methods::ApesH1> t(c, E::transfer_task("semi-sparse-4"),
+    apes::paper::CorridorTransfer<apes::methods::ApesH1> t(c, E::transfer_task("semi-sparse-4"),
                                                         &stage1());
     t.train();
     const auto r = t.result();
@@ -139,7 +140,7 @@ TEST_CASE("bootstrap_time_limit = false changes the critic's targets at time-lim
     apes::Stage2Config c = apes::paper::stage2_preset("smoke", "semi-sparse-4");
     c.seed = 4;
     c.bootstrap_time_limit = bootstrap;
-    apes::methods::Transfer<E, apes::methods::ApesH1> t(c, E::transfer_task("semi-sparse-4"),
+    apes::paper::CorridorTransfer<apes::methods::ApesH1> t(c, E::transfer_task("semi-sparse-4"),
                                                         &stage1());
     t.train();
     return t.update().critic;
@@ -258,7 +259,7 @@ TEST_CASE("the row-wise mixture density equals the batched one") {
 TEST_CASE("pretrained_high_level starts pi^H from stage 1's and needs a hierarchical method") {
   apes::Stage2Config c = apes::paper::stage2_preset("smoke", "sparse-2");
   c.pretrained_high_level = true;
-  apes::methods::Transfer<E, apes::methods::ApesH10> t(c, E::transfer_task("sparse-2"), &stage1());
+  apes::paper::CorridorTransfer<apes::methods::ApesH10> t(c, E::transfer_task("sparse-2"), &stage1());
   // The same weights as the stage-1 checkpoint's pi_h.params: identical logits on random input.
   apes::HighLevelNet<apes::HighLevel<apes::methods::Latent, apes::igf::Full<24>>, E> h(
       [] {
@@ -275,9 +276,9 @@ TEST_CASE("pretrained_high_level starts pi^H from stage 1's and needs a hierarch
   const apes::MatrixR want = h.forward(x, ws);
   const apes::MatrixR got = t.policy().high().forward(x, ws2);
   CHECK((got - want).cwiseAbs().maxCoeff() < 1e-6);
-  using R = apes::methods::Transfer<E, apes::methods::RecSac>;
+  using R = apes::paper::CorridorTransfer<apes::methods::RecSac>;
   CHECK_THROWS_WITH(R(c, E::transfer_task("sparse-2"), &stage1()),
                     Catch::Contains("no high level"));
-  using H = apes::methods::Transfer<E, apes::methods::HierRecSac>;
+  using H = apes::paper::CorridorTransfer<apes::methods::HierRecSac>;
   CHECK_THROWS_WITH(H(c, E::transfer_task("sparse-2"), nullptr), Catch::Contains("--from"));
 }

@@ -5,6 +5,7 @@
 // and each run's command line.
 #pragma once
 
+#include <algorithm>
 #include <map>
 #include <string>
 #include <string_view>
@@ -57,6 +58,19 @@ inline void check_overrides(const io::SweepSpec& spec, const std::vector<Planned
   // per env and stage-1 tag; per group, task, prior
   std::map<std::string, bool> stage1_checked, stage2_checked;
   for (const auto& r : runs) {
+    // The environment's settings by name (their values are checked when the run starts).
+    for (const auto& item : r.env_sets) {
+      const std::string what = "groups[" + std::to_string(r.group) + "].env_set";
+      const std::string key = item.substr(0, item.find('='));
+      if (r.env != kStackName)
+        throw InputError(what + ": environment '" + r.env + "' has no settings (" + item + ")",
+                         where);
+      if (std::find(kStackSettingNames.begin(), kStackSettingNames.end(), key) ==
+          kStackSettingNames.end())
+        throw InputError(what + ": stack has no setting '" + key +
+                             "'; valid settings: " + join(kStackSettingNames),
+                         where);
+    }
     if (r.stage == PlannedRun::Stage::one) {
       if (stage1_checked[r.env + "@" + r.tag]) continue;
       stage1_checked[r.env + "@" + r.tag] = true;
@@ -105,6 +119,7 @@ inline std::vector<std::string> command_of(const io::SweepSpec& spec, const Plan
   }
   a.insert(a.end(), {"--preset", spec.preset, "--seed", std::to_string(r.seed), "--out", r.id});
   for (const auto& o : r.overrides) a.insert(a.end(), {"--set", o});
+  for (const auto& e : r.env_sets) a.insert(a.end(), {"--env-set", e});
   if (resume) a.emplace_back("--resume");
   if (overwrite) a.emplace_back("--overwrite");
   return a;

@@ -408,7 +408,7 @@ class Stage1 {
 }  // namespace apes
 
 // The heavy members are defined out of the class, in the file below, so that they are not
-// inline: an explicit instantiation declaration (apes/methods/trainers.hpp, with
+// inline: an explicit instantiation declaration (apes/paper/corridor.hpp, with
 // APES_PRECOMPILED_TRAINERS) then keeps their code out of every translation unit that uses a
 // trainer the apes_trainers library has compiled once. The destructor is declared for the same
 // reason (an implicit one is inline). save_state() and load_state() are member templates, which

@@ -207,15 +207,11 @@ class Stage2 {
   template <algo::StateReader C>
   void load_state(const C& ck);
 
- private:
-  /// pi's values at every batch row; Var members are on tape_.
-  struct Forward {
-    ad::Var<Real> logits;                // n x K (hierarchical)
-    GaussianHeads<ad::Var<Real>> heads;  // n x K d each (new low level) or n x d (flat)
-  };
+  // --- acting in your own loop --------------------------------------------------------------
 
   /// A fresh copy of the environment on the transfer task, reset with `rng`, and `ep` cleared to
-  /// hold its first observation.
+  /// hold its first observation: step the copy with action(), appending each action and the
+  /// observation after it to `ep` (apes render draws a trained policy this way).
   E begin_episode(data::Episode<E>& ep, Rng& rng) const {
     E env = environment_;
     env.set_task(task_);
@@ -225,6 +221,19 @@ class Stage2 {
     ep.task_id = task_.id;
     return env;
   }
+
+  /// The policy's action at the last step of `ep`: a sample, or with `deterministic` argmax z
+  /// and the mean action (as evaluate() acts with eval_deterministic).
+  Action action(const data::Episode<E>& ep, bool deterministic, Rng& rng) {
+    return act(ep, deterministic, rng, nullptr);
+  }
+
+ private:
+  /// pi's values at every batch row; Var members are on tape_.
+  struct Forward {
+    ad::Var<Real> logits;                // n x K (hierarchical)
+    GaussianHeads<ad::Var<Real>> heads;  // n x K d each (new low level) or n x d (flat)
+  };
 
   static const Stage2Config& checked(const Stage2Config& c) {
     if (auto problem = c.validate()) throw Error(*problem, "Stage2Config");
@@ -452,7 +461,7 @@ class Stage2 {
 }  // namespace apes
 
 // The heavy members are defined out of the class, in the two files below, so that they are not
-// inline: an explicit instantiation declaration (apes/methods/trainers.hpp, with
+// inline: an explicit instantiation declaration (apes/paper/corridor.hpp, with
 // APES_PRECOMPILED_TRAINERS) then keeps their code out of every translation unit that uses a
 // trainer the apes_trainers library has compiled once. The destructor is declared for the same
 // reason (an implicit one is inline). save_state() and load_state() are member templates, which

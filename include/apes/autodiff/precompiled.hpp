@@ -2,7 +2,7 @@
 //
 // APES_AD_FUNCTIONS(KEYWORD, S) lists the ops of this layer (and gemm, behind matmul) for the
 // scalar S. Under APES_PRECOMPILED_TRAINERS (the build's one switch for code compiled once: see
-// apes/methods/trainers.hpp) every unit sees the list as explicit instantiation declarations for
+// apes/paper/corridor.hpp) every unit sees the list as explicit instantiation declarations for
 // float and double, so that a unit which records a graph calls the ops instead of instantiating
 // and optimising them again; the build's apes_trainers library (apps/trainers/autodiff.cpp) writes
 // the definitions from the same list. The ops' code is the same either way. Without the macro (a

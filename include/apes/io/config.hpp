@@ -225,7 +225,7 @@ void describe_into(const T& cfg, const std::string& path, auto& rows) {
 }  // namespace apes::io
 
 // APES_IO_PRECOMPILED_CONFIG(T): in this project's own build (APES_PRECOMPILED_TRAINERS, see
-// apes/methods/trainers.hpp), explicit instantiation declarations of the functions above for a
+// apes/paper/corridor.hpp), explicit instantiation declarations of the functions above for a
 // config struct T that many units read and write (Stage1Config, Stage2Config), so that the
 // binder's code for T is compiled once: the apes_trainers library writes the definitions,
 // APES_IO_CONFIG_FUNCTIONS(template, T), in apps/trainers/io.cpp. Nothing in a project that

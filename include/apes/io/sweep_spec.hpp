@@ -58,6 +58,9 @@ struct SweepGroup {
   // Every stage-2 run of the group transfers from this seed's stage-1 run (the paper's protocol:
   // the best stage-1 seed, tools/paper_protocol.py); -1: each seed from its own.
   std::int64_t from_seed = -1;
+  // The environment's settings of the group's runs, both stages (`apes bc/transfer --env-set`);
+  // its stage-1 runs need a stage1_tag, as with stage1_set.
+  std::vector<std::string> env_set;
 
   static auto fields() {
     using G = SweepGroup;
@@ -78,7 +81,10 @@ struct SweepGroup {
               "stage-1 overrides key=value of the group's stage-1 runs, after the spec's"),
         field("from_seed", &G::from_seed,
               "every stage-2 run transfers from this seed's stage-1 run (-1: from its own seed)",
-              in_range(std::int64_t{-1}, std::numeric_limits<std::int64_t>::max()))};
+              in_range(std::int64_t{-1}, std::numeric_limits<std::int64_t>::max())),
+        field("env_set", &G::env_set,
+              "the environment's settings KEY=VALUE of the group's stage-1 and stage-2 runs, as "
+              "`apes bc --env-set` (with a stage1_tag)")};
   }
 };
 
@@ -133,6 +139,7 @@ struct PlannedRun {
   std::uint64_t seed = 0;
   bool pretrained_high_level = false;
   std::vector<std::string> overrides;  // --set of the run
+  std::vector<std::string> env_sets;   // --env-set of the run
   std::string from;                    // stage 2 reusing stage-1 modules: the stage-1 run's id
   std::size_t group = 0;               // the spec's group that asked for it (stage 2)
 };
@@ -195,17 +202,16 @@ inline std::vector<PlannedRun> expand(const SweepSpec& spec, const SweepCatalog&
   std::vector<PlannedRun> stage1, stage2;
   std::map<std::string, std::size_t> stage2_ids;  // id -> group
   const auto add_stage1 = [&](const SweepGroup& group, std::uint64_t seed) {
-    const std::string id =
-        cat("bc/", group.env, group.stage1_tag.empty() ? "" : "@", group.stage1_tag, "/seed-",
-            std::to_string(seed));
+    const std::string id = cat("bc/", group.env, group.stage1_tag.empty() ? "" : "@",
+                               group.stage1_tag, "/seed-", std::to_string(seed));
     std::vector<std::string> overrides = spec.stage1_set;
     overrides.insert(overrides.end(), group.stage1_set.begin(), group.stage1_set.end());
     for (const auto& r : stage1)
       if (r.id == id) {
-        if (r.overrides != overrides)
+        if (r.overrides != overrides || r.env_sets != group.env_set)
           throw InputError(cat("two groups give the stage-1 runs of ", id,
-                               " other stage1_set overrides (give one of them another "
-                               "stage1_tag)"),
+                               " other stage1_set overrides or env_set settings (give one of "
+                               "them another stage1_tag)"),
                            where);
         return id;
       }
@@ -216,6 +222,7 @@ inline std::vector<PlannedRun> expand(const SweepSpec& spec, const SweepCatalog&
     r.tag = group.stage1_tag;
     r.seed = seed;
     r.overrides = std::move(overrides);
+    r.env_sets = group.env_set;
     stage1.push_back(std::move(r));
     return id;
   };
@@ -236,8 +243,20 @@ inline std::vector<PlannedRun> expand(const SweepSpec& spec, const SweepCatalog&
       throw InputError(cat(key, ".stage1_tag: '", group.stage1_tag,
                            "' is not a plain name (1 to 64 of a-z, 0-9, '.', '_', '-')"),
                        where);
+    if (!group.env_set.empty() && group.stage1_tag.empty())
+      throw InputError(cat(key,
+                           ".env_set: a group's own environment settings need a stage1_tag "
+                           "(its stage-1 runs' folders bc/<env>@<stage1_tag>/, apart from the "
+                           "spec's)"),
+                       where);
+    for (std::size_t i = 0; i < group.env_set.size(); ++i)
+      if (group.env_set[i].find('=') == std::string::npos)
+        throw InputError(cat(key, ".env_set[", std::to_string(i), "]: '", group.env_set[i],
+                             "' is not KEY=VALUE"),
+                         where);
     if (!group.stage1_set.empty() && group.stage1_tag.empty())
-      throw InputError(cat(key, ".stage1_set: a group's own stage-1 settings need a stage1_tag (the "
+      throw InputError(cat(key,
+                           ".stage1_set: a group's own stage-1 settings need a stage1_tag (the "
                            "runs' folders bc/<env>@<stage1_tag>/, apart from the spec's)"),
                        where);
     const std::vector<std::uint64_t>& seeds = group.seeds.empty() ? spec.seeds : group.seeds;
@@ -252,8 +271,7 @@ inline std::vector<PlannedRun> expand(const SweepSpec& spec, const SweepCatalog&
                              "no tasks, stage2_set, pretrained_high_level or tag"),
                          where);
       if (group.from_seed >= 0)
-        throw InputError(cat(key, ".from_seed: a group without methods makes no transfers"),
-                         where);
+        throw InputError(cat(key, ".from_seed: a group without methods makes no transfers"), where);
       for (const auto s : seeds) add_stage1(group, s);
       continue;
     }
@@ -296,6 +314,7 @@ inline std::vector<PlannedRun> expand(const SweepSpec& spec, const SweepCatalog&
           r.seed = s;
           r.pretrained_high_level = group.pretrained_high_level;
           r.overrides = group.stage2_set;
+          r.env_sets = group.env_set;
           r.group = g;
           r.id =
               cat(group.env, "/", task, "/", method_name, group.tag.empty() ? "" : "@", group.tag,
@@ -306,9 +325,8 @@ inline std::vector<PlannedRun> expand(const SweepSpec& spec, const SweepCatalog&
                     "] (give one of them another tag or other seeds)"),
                 where);
           if (method.needs_stage1 || group.pretrained_high_level)
-            r.from = add_stage1(group, group.from_seed >= 0
-                                           ? static_cast<std::uint64_t>(group.from_seed)
-                                           : s);
+            r.from = add_stage1(
+                group, group.from_seed >= 0 ? static_cast<std::uint64_t>(group.from_seed) : s);
           stage2.push_back(std::move(r));
         }
       }

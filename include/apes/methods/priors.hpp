@@ -46,14 +46,6 @@ using PolicyOfDepth = policy<HighLevel<Latent, igf::Full<D>>, LowLevel<Tanh, igf
 template <std::size_t D>
 using FlatPolicyOfDepth = Flat<Tanh, igf::Full<D>>;
 
-/// pi^H's history depth on CorridorMaze and on Stack (the table above).
-inline constexpr std::size_t kCorridorDepth = 24;
-inline constexpr std::size_t kStackDepth = 5;
-
-/// CorridorMaze's policy (pi^H depth 24) and RecSAC's flat policy there.
-using Policy = PolicyOfDepth<kCorridorDepth>;
-using FlatPolicy = FlatPolicyOfDepth<kCorridorDepth>;
-
 /// The prior of a method that has none (it regularises against the uniform prior).
 struct NoPrior {
   static constexpr KlLevel kl_level = KlLevel::z;  // unused; the method's own kl_level counts
@@ -135,7 +127,7 @@ using Stage1Priors = List<Apes, ApesH20, ApesH10, ApesH1, ApesS, ApesH1KlA, Apes
 
 /// Every method of the paper (Tables 2 and 3), in the order of Table 2 then Table 3, as an X-macro:
 /// APES_METHODS(X, ...) expands to X(Apes, ...) X(ApesH20, ...) ..., the extra arguments passed on.
-/// methods::All below and the build's lists of precompiled trainers (apes/methods/trainers.hpp,
+/// methods::All below and the build's lists of precompiled trainers (apes/paper/corridor.hpp,
 /// apps/trainers/stack.hpp) are made from it, so that a method added here is in all of them.
 // clang-format off
 #define APES_METHODS(X, ...)                                                                    \

@@ -42,9 +42,9 @@ struct trainer_for<Trainer, E, Pol, List<M...>> {
 };
 
 /// The stage-2 trainer of method M on environment E with pi^H's (and the critic's) history depth
-/// D: pi = PolicyOfDepth<D>, RecSAC's flat pi = FlatPolicyOfDepth<D>. The default is
-/// CorridorMaze's (methods::Policy, methods::FlatPolicy).
-template <class E, class M, std::size_t D = kCorridorDepth>
+/// D: pi = PolicyOfDepth<D>, RecSAC's flat pi = FlatPolicyOfDepth<D> (CorridorMaze's, depth 24:
+/// paper::CorridorTransfer<M>).
+template <class E, class M, std::size_t D>
 using Transfer = Stage2<E, PolicyOfDepth<D>, FlatPolicyOfDepth<D>, M>;
 
 }  // namespace apes::methods

@@ -10,6 +10,7 @@
 //   if (auto problem = apes::paper::stage1_problem(bc, "stack")) ...  // before training
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -23,8 +24,8 @@ namespace apes::paper {
 
 /// pi^H's history depth on CorridorMaze and on Stack (appendix D, table "Behavioural Cloning
 /// Setup"); the command's trainers are compiled for these depths.
-inline constexpr std::int64_t kCorridorHighDepth = 24;
-inline constexpr std::int64_t kStackHighDepth = 5;
+inline constexpr std::size_t kCorridorDepth = 24;
+inline constexpr std::size_t kStackDepth = 5;
 
 /// Stage 1's named presets ("paper", "quick", "smoke") on `env` ("corridor" or "stack"):
 /// algo's stage1_preset(name) (the CorridorMaze column) with Stack's depth and episode counts on
@@ -38,7 +39,7 @@ inline Stage1Config stage1_preset(std::string_view name, std::string_view env) {
   if (env == "stack") {
     // Appendix D, table "Behavioural Cloning Setup" (Stack column), section 5.1: pi^H's depth 5,
     // 17,500 episodes of the two-block source tasks (35 steps each).
-    c.high_depth = kStackHighDepth;
+    c.high_depth = static_cast<std::int64_t>(kStackDepth);
     if (name == "paper") {
       c.episodes = 17500;
       c.replay_capacity = 17500;
@@ -64,7 +65,7 @@ inline Stage1Config stage1_preset(std::string_view name, std::string_view env) {
 /// observation bounds for prior_input_scale "layout". validate()'s problems first.
 inline std::optional<std::string> stage1_problem(const Stage1Config& c, std::string_view env) {
   if (auto problem = c.validate()) return problem;
-  const std::int64_t depth = env == "stack" ? kStackHighDepth : kCorridorHighDepth;
+  const auto depth = static_cast<std::int64_t>(env == "stack" ? kStackDepth : kCorridorDepth);
   if (env == "stack" && c.prior_input_scale == "layout")
     return "prior_input_scale layout needs the environment's observation bounds, which stack "
            "does not state";
