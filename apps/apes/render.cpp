@@ -49,6 +49,7 @@ struct RenderOptions {
   int width = 640;
   int height = 480;
   std::string policy;  // a stage-2 run on stack: draw its trained policy instead of the expert
+  std::string from;    // its stage-1 run, when it has moved from where run.json says it was
 };
 
 // --- materials --------------------------------------------------------------------------------
@@ -454,12 +455,19 @@ int render_policy(const RenderOptions& o) {
     Stage1Modules modules;
     FolderLock from_lock;
     if (needs_stage1) {
-      const std::string from = run.value("from", "");
+      const std::string from = o.from.empty() ? run.value("from", "") : o.from;
+      if (!std::filesystem::is_directory(std::filesystem::path(from) / "checkpoint"))
+        throw UsageError("--policy: the run's stage-1 run " + from +
+                         " is not there; give where it is now with --from BCDIR");
       if (std::filesystem::is_directory(from))
         from_lock = FolderLock::shared(from, kRunLockFile,
                                        "--policy: an apes process is writing the run's stage-1 "
                                        "run; wait for it to end");
       modules = transfer_detail::stage1_modules(from, o.env);
+      // The modules the run was trained with, wherever they are now.
+      if (transfer_detail::stage1_fingerprint(from) != run.value("from_checkpoint", ""))
+        throw UsageError("--policy: the stage-1 checkpoint in " + from +
+                         " is not the one the run was trained from (run.json's from_checkpoint)");
     }
     methods::Transfer<Stack, M, paper::kStackDepth> trainer(
         cfg, Stack::transfer_task(cfg.task), needs_stage1 ? &modules : nullptr, environment);
@@ -528,6 +536,9 @@ void setup_render(CLI::App& app, Outcome& outcome) {
   cmd->add_option("--policy", opt->policy,
                   "Draw the trained policy of this stage-2 run on stack (its training state) "
                   "instead of the expert, on the run's task and settings");
+  cmd->add_option("--from", opt->from,
+                  "With --policy: the run's stage-1 run, if it is no longer where run.json says "
+                  "(its checkpoint must be the one the run was trained from)");
   cmd->footer(
       "Writes DIR/frame-<step>-<label>.png (start, carry-k, placed-k, end) and\n"
       "DIR/trajectory.json (gripper, fingers and blocks per step; tools/stack_trajectory.py "

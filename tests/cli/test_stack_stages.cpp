@@ -194,6 +194,21 @@ TEST_CASE("apes run --env stack does both stages on blocks-4 beside the paper's 
   for (const char* m : {"apes", "rec-sac"})
     CHECK(read_json(dir / m / "run.json").at("env_settings").at("expert_noise").get<double>() ==
           0.05);
+  // APES's policy drawn from the run (its stage-1 modules from run.json's from, or from --from,
+  // which must hold the checkpoint it was trained from).
+  const auto pic = cli("render --env stack --width 32 --height 24 --policy " +
+                       quoted(dir / "apes") + " --out " + quoted(dir / "pic"));
+  INFO(pic.out);
+  CHECK(pic.code == 0);
+  CHECK(read_json(dir / "pic" / "trajectory.json").at("expert_noise").get<double>() == 0.05);
+  const auto moved =
+      cli("render --env stack --width 32 --height 24 --policy " + quoted(dir / "apes") +
+          " --from " + quoted(dir / "bc") + " --out " + quoted(dir / "pic2"));
+  CHECK(moved.code == 0);
+  const auto wrong_from = cli("render --env stack --policy " + quoted(dir / "apes") + " --from " +
+                              quoted(stack_stages_bc_run()) + " --out " + quoted(dir / "pic3"));
+  CHECK(wrong_from.code == 2);
+  CHECK(has(wrong_from.out, "from_checkpoint"));
   // Run again with other settings: refused, naming the file, the runs as they were.
   const auto again =
       cli("run --env stack --method apes --preset smoke --seed 1 --out " + quoted(dir));
