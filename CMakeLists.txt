@@ -103,7 +103,7 @@ endif()
 
 # --- apes_trainers: the common trainers, compiled once ------------------------------------------
 # Stage 1 of methods::Stage1Priors and stage 2 of every method on CorridorMaze, for the command, the
-# examples and the tests: apes/methods/trainers.hpp lists them once, as definitions in
+# examples and the tests: apes/paper/corridor.hpp lists them once, as definitions in
 # apps/trainers/corridor.cpp and as declarations everywhere else. It is a build-time library only:
 # the installed toolkit stays header-only. One translation unit for the trainers, one for the JSON
 # file and config functions (apps/trainers/io.cpp) and one for the autodiff ops
