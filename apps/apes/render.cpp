@@ -454,6 +454,8 @@ int render_policy(const RenderOptions& o) {
     const bool needs_stage1 = methods::needs_stage1_v<M> || cfg.pretrained_high_level;
     Stage1Modules modules;
     FolderLock from_lock;
+    if (!needs_stage1 && !o.from.empty())
+      throw UsageError("--from: method " + method + " reuses no stage-1 modules; leave it out");
     if (needs_stage1) {
       const std::string from = o.from.empty() ? run.value("from", "") : o.from;
       if (!std::filesystem::is_directory(std::filesystem::path(from) / "checkpoint"))

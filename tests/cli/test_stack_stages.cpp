@@ -139,6 +139,10 @@ TEST_CASE(
                               " --out " + quoted(pics / "c"));
   CHECK(other_task.code == 2);
   CHECK(has(other_task.out, "leave out --task"));
+  const auto needless_from = cli("render --env stack --policy " + quoted(t) + " --from " +
+                                 quoted(stack_stages_bc_run()) + " --out " + quoted(pics / "c"));
+  CHECK(needless_from.code == 2);
+  CHECK(has(needless_from.out, "reuses no stage-1 modules"));
   fs::remove_all(pics);
   // Bad settings: a usage error naming the problem, and nothing written.
   const auto bad = stack_stages_scratch("bc-bad");

@@ -122,7 +122,7 @@ TEST_CASE("the same seed gives the same stage-2 run, another seed another") {
     apes::Stage2Config c = apes::paper::stage2_preset("smoke", "semi-sparse-4");
     c.seed = seed;
     apes::paper::CorridorTransfer<apes::methods::ApesH1> t(c, E::transfer_task("semi-sparse-4"),
-                                                        &stage1());
+                                                           &stage1());
     t.train();
     const auto r = t.result();
     return std::pair{r.return_mean, t.update().critic};
@@ -141,7 +141,7 @@ TEST_CASE("bootstrap_time_limit = false changes the critic's targets at time-lim
     c.seed = 4;
     c.bootstrap_time_limit = bootstrap;
     apes::paper::CorridorTransfer<apes::methods::ApesH1> t(c, E::transfer_task("semi-sparse-4"),
-                                                        &stage1());
+                                                           &stage1());
     t.train();
     return t.update().critic;
   };
@@ -197,6 +197,7 @@ TEST_CASE("the paper's stage-1 presets: Stack's depth and episodes over Corridor
     CHECK(stack.high_depth == 5);
     CHECK(!apes::paper::stage1_problem(stack, "stack"));
     CHECK(apes::paper::stage1_problem(stack, "corridor"));
+    CHECK(apes::paper::stage1_problem(apes::paper::stage1_preset(preset, "corridor"), "maze"));
   }
   CHECK(apes::paper::stage1_preset("paper", "stack").episodes == 17500);
   CHECK(apes::paper::stage1_preset("quick", "stack").episodes == 2500);
@@ -259,7 +260,8 @@ TEST_CASE("the row-wise mixture density equals the batched one") {
 TEST_CASE("pretrained_high_level starts pi^H from stage 1's and needs a hierarchical method") {
   apes::Stage2Config c = apes::paper::stage2_preset("smoke", "sparse-2");
   c.pretrained_high_level = true;
-  apes::paper::CorridorTransfer<apes::methods::ApesH10> t(c, E::transfer_task("sparse-2"), &stage1());
+  apes::paper::CorridorTransfer<apes::methods::ApesH10> t(c, E::transfer_task("sparse-2"),
+                                                          &stage1());
   // The same weights as the stage-1 checkpoint's pi_h.params: identical logits on random input.
   apes::HighLevelNet<apes::HighLevel<apes::methods::Latent, apes::igf::Full<24>>, E> h(
       [] {

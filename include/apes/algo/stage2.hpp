@@ -223,7 +223,8 @@ class Stage2 {
   }
 
   /// The policy's action at the last step of `ep`: a sample, or with `deterministic` argmax z
-  /// and the mean action (as evaluate() acts with eval_deterministic).
+  /// and the mean action (as evaluate() acts with eval_deterministic). It uses the trainer's
+  /// workspaces: one thread at a time per trainer.
   Action action(const data::Episode<E>& ep, bool deterministic, Rng& rng) {
     return act(ep, deterministic, rng, nullptr);
   }

@@ -62,9 +62,13 @@ inline Stage1Config stage1_preset(std::string_view name, std::string_view env) {
 
 /// What `c` cannot do on `env` that Stage1Config::validate() cannot know: pi^H's depth must be the
 /// command's compile-time depth there (24 on "corridor", 5 on "stack"), and Stack states no
-/// observation bounds for prior_input_scale "layout". validate()'s problems first.
+/// observation bounds for prior_input_scale "layout". validate()'s problems first; another
+/// environment is a problem too (the command's trainers exist for these two only).
 inline std::optional<std::string> stage1_problem(const Stage1Config& c, std::string_view env) {
   if (auto problem = c.validate()) return problem;
+  if (env != "corridor" && env != "stack")
+    return "no compiled depth for environment '" + std::string(env) +
+           "'; environments with presets: corridor, stack";
   const auto depth = static_cast<std::int64_t>(env == "stack" ? kStackDepth : kCorridorDepth);
   if (env == "stack" && c.prior_input_scale == "layout")
     return "prior_input_scale layout needs the environment's observation bounds, which stack "
