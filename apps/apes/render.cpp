@@ -343,8 +343,8 @@ nlohmann::json state_json(const Stack& env, std::size_t t, double reward) {
 /// placed block, each carry (the expert's segments; with `carry_labels`) or every 16 steps (a
 /// policy's), and the end, and DIR/trajectory.json. `about` goes into trajectory.json.
 template <class Next, class After>
-int draw_episode(Stack& env, const RenderOptions& o, nlohmann::json about, Next&& next,
-                 After&& after, bool carry_labels) {
+void draw_episode(Stack& env, const RenderOptions& o, nlohmann::json about, Next&& next,
+                  After&& after, bool carry_labels) {
   const std::filesystem::path dir(o.out);
   std::filesystem::create_directories(dir);
   nlohmann::json frames = nlohmann::json::array();
@@ -403,7 +403,6 @@ int draw_episode(Stack& env, const RenderOptions& o, nlohmann::json about, Next&
   std::ofstream(traj) << j.dump(1) << "\n";
   std::printf("  %s\nreturn %.0f, success %s, %zu steps\n", traj.string().c_str(), ret,
               env.success() ? "yes" : "no", env.time());
-  return 0;
 }
 
 /// The settings a stage-2 run recorded (run.json's env_settings, when it was given any), as
@@ -447,7 +446,6 @@ int render_policy(const RenderOptions& o) {
   const Stack environment = EnvironmentSettings<Stack>::make(recorded_env_sets(run), o.env);
   const std::string method = run.value("method", "");
   bool known = false;
-  int code = 0;
   methods::with_method(methods::All{}, method, [&](auto tag) {
     using M = typename decltype(tag)::type;
     known = true;
@@ -461,10 +459,9 @@ int render_policy(const RenderOptions& o) {
       if (!std::filesystem::is_directory(std::filesystem::path(from) / "checkpoint"))
         throw UsageError("--policy: the run's stage-1 run " + from +
                          " is not there; give where it is now with --from BCDIR");
-      if (std::filesystem::is_directory(from))
-        from_lock = FolderLock::shared(from, kRunLockFile,
-                                       "--policy: an apes process is writing the run's stage-1 "
-                                       "run; wait for it to end");
+      from_lock = FolderLock::shared(from, kRunLockFile,
+                                     "--policy: an apes process is writing the run's stage-1 "
+                                     "run; wait for it to end");
       modules = transfer_detail::stage1_modules(from, o.env);
       // The modules the run was trained with, wherever they are now.
       if (transfer_detail::stage1_fingerprint(from) != run.value("from_checkpoint", ""))
@@ -474,8 +471,7 @@ int render_policy(const RenderOptions& o) {
     methods::Transfer<Stack, M, paper::kStackDepth> trainer(
         cfg, Stack::transfer_task(cfg.task), needs_stage1 ? &modules : nullptr, environment);
     try {
-      trainer.load_state(
-          open_state(run_dir, io::CheckpointKind{"apes.stage2-state", 1, std::string(kStackName)}));
+      trainer.load_state(open_state(run_dir, transfer_detail::state_kind(o.env)));
     } catch (const std::exception& e) {
       throw UsageError(std::string("--policy: cannot load the training state: ") + e.what());
     }
@@ -487,7 +483,7 @@ int render_policy(const RenderOptions& o) {
                               {"method", method},
                               {"env_steps", trainer.env_steps()},
                               {"deterministic", cfg.eval_deterministic}}}};
-    code = draw_episode(
+    draw_episode(
         env, o, std::move(about), [&] { return trainer.action(ep, cfg.eval_deterministic, rng); },
         [&](const Stack::Action& a, const auto& s) {
           ep.actions.push_back(a);
@@ -496,7 +492,7 @@ int render_policy(const RenderOptions& o) {
         false);
   });
   if (!known) throw UsageError("--policy: the run names an unknown method '" + method + "'");
-  return code;
+  return 0;
 }
 
 int run_render(const RenderOptions& o) {
@@ -511,9 +507,10 @@ int run_render(const RenderOptions& o) {
   Rng rng(o.seed);
   select_task(env, task, rng);
   env.reset(rng);
-  return draw_episode(
+  draw_episode(
       env, o, nlohmann::json::object(), [&] { return env.expert_action(rng); },
       [](const Stack::Action&, const auto&) {}, true);
+  return 0;
 }
 
 void setup_render(CLI::App& app, Outcome& outcome) {

@@ -32,8 +32,7 @@ struct RunOptions {
   std::string preset = "quick";
   std::uint64_t seed = 0;
   std::string out;
-  std::vector<std::string>
-      env_sets;  // --env-set KEY=VALUE: the environment's settings, both stages
+  std::vector<std::string> env_sets;  // --env-set KEY=VALUE, for both stages
   bool overwrite = false;
 };
 

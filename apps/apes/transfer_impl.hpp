@@ -49,6 +49,11 @@ inline constexpr const char* kMetricsEntry = "metrics_csv";
 
 namespace transfer_detail {
 
+/// The kind of a stage-2 run's training state on `env` (DIR/state), for writing and reading it.
+inline io::CheckpointKind state_kind(const std::string& env) {
+  return {"apes.stage2-state", 1, env};
+}
+
 inline Stage2Config make_config(const TransferOptions& o, bool with_prior) {
   Stage2Config cfg;
   try {
@@ -250,7 +255,7 @@ nlohmann::json transfer_on(const TransferOptions& o) {
     modules = transfer_detail::stage1_modules(o.from, o.env);
   }
   const std::filesystem::path dir(o.out);
-  const io::CheckpointKind state_kind{"apes.stage2-state", 1, o.env};
+  const io::CheckpointKind state_kind = transfer_detail::state_kind(o.env);
   // The environment the trainer copies for every episode: E's defaults and --env-set.
   const E environment = EnvironmentSettings<E>::make(o.env_sets, o.env);
   nlohmann::json run_info = {

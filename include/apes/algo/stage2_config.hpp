@@ -176,13 +176,13 @@ struct Stage2Config {
 
 /// A transfer task's own values in the paper's appendix table ("Reinforcement Learning Setup"):
 /// its critic's learning rate, its KL weights and how a time-limit end is treated. The defaults
-/// are the paper's sparse-2 values; apes::paper::stage2_preset gives each of the toolkit's tasks
-/// its own.
+/// are Stage2Config's, the paper's sparse-2 values; apes::paper::stage2_preset gives each of the
+/// toolkit's tasks its own.
 struct Stage2TaskValues {
-  double q_lr = 3e-6;                 // the paper preset's Q learning rate (quick: 3e-4 for all)
-  double beta_0 = 1e-2;               // weight of KL(pi || pi_0)
-  double beta_u = 1e-2;               // weight of KL(pi || uniform)
-  bool bootstrap_time_limit = false;  // Stage2Config::bootstrap_time_limit
+  double q_lr = Stage2Config{}.q_lr;  // the paper preset's Q learning rate (quick: 3e-4 for all)
+  double beta_0 = Stage2Config{}.beta_0;  // weight of KL(pi || pi_0)
+  double beta_u = Stage2Config{}.beta_u;  // weight of KL(pi || uniform)
+  bool bootstrap_time_limit = Stage2Config{}.bootstrap_time_limit;
 };
 
 /// The named presets ("paper", "quick", "smoke") for the transfer task `task` of any environment,

@@ -27,19 +27,27 @@ namespace apes::paper {
 inline constexpr std::size_t kCorridorDepth = 24;
 inline constexpr std::size_t kStackDepth = 5;
 
+/// pi^H's compiled depth on `env` ("corridor" or "stack"), or nothing for another name.
+inline std::optional<std::int64_t> compiled_depth(std::string_view env) {
+  if (env == "corridor") return static_cast<std::int64_t>(kCorridorDepth);
+  if (env == "stack") return static_cast<std::int64_t>(kStackDepth);
+  return std::nullopt;
+}
+
 /// Stage 1's named presets ("paper", "quick", "smoke") on `env` ("corridor" or "stack"):
 /// algo's stage1_preset(name) (the CorridorMaze column) with Stack's depth and episode counts on
 /// "stack". Throws apes::Error for another environment or preset name.
 inline Stage1Config stage1_preset(std::string_view name, std::string_view env) {
-  if (env != "corridor" && env != "stack")
+  const std::optional<std::int64_t> depth = compiled_depth(env);
+  if (!depth)
     throw Error("no stage 1 presets for environment '" + std::string(env) +
                     "'; environments with presets: corridor, stack",
                 "stage1 preset");
   Stage1Config c = apes::stage1_preset(name);
+  c.high_depth = *depth;  // CorridorMaze's is the generic preset's already
   if (env == "stack") {
     // Appendix D, table "Behavioural Cloning Setup" (Stack column), section 5.1: pi^H's depth 5,
     // 17,500 episodes of the two-block source tasks (35 steps each).
-    c.high_depth = static_cast<std::int64_t>(kStackDepth);
     if (name == "paper") {
       c.episodes = 17500;
       c.replay_capacity = 17500;
@@ -66,10 +74,11 @@ inline Stage1Config stage1_preset(std::string_view name, std::string_view env) {
 /// environment is a problem too (the command's trainers exist for these two only).
 inline std::optional<std::string> stage1_problem(const Stage1Config& c, std::string_view env) {
   if (auto problem = c.validate()) return problem;
-  if (env != "corridor" && env != "stack")
+  const std::optional<std::int64_t> compiled = compiled_depth(env);
+  if (!compiled)
     return "no compiled depth for environment '" + std::string(env) +
            "'; environments with presets: corridor, stack";
-  const auto depth = static_cast<std::int64_t>(env == "stack" ? kStackDepth : kCorridorDepth);
+  const std::int64_t depth = *compiled;
   if (env == "stack" && c.prior_input_scale == "layout")
     return "prior_input_scale layout needs the environment's observation bounds, which stack "
            "does not state";
