@@ -27,6 +27,11 @@
 //     a_z = tanh(mu_z + sigma_z eps) reparameterised, pi's and pi_0's mixture densities exact.
 //     The two methods without a prior (HierRecSac, RecSac) are SAC: their regulariser is
 //     alpha log pi(a) with softlearning's automatic temperature (target entropy -|A|).
+//
+// Composition: pi's shape is the actor M::actor names (algo/stage2_actors.hpp), the policy loss
+// the objective M::objective names (algo/stage2_objectives.hpp), the frozen prior a Stage2Prior
+// of M::prior; this class holds what every method shares (collection, replay, batch, critic,
+// Retrace, the loop, evaluation, checkpoints and state) and does not branch on the method.
 #pragma once
 
 #include <algorithm>
@@ -50,12 +55,12 @@
 #include <vector>
 
 #include "apes/algo/critic.hpp"
-#include "apes/algo/objectives/action_kl.hpp"
-#include "apes/algo/objectives/latent_kl.hpp"
 #include "apes/algo/objectives/temperature.hpp"
 #include "apes/algo/retrace.hpp"
 #include "apes/algo/stage1_config.hpp"
+#include "apes/algo/stage2_actors.hpp"
 #include "apes/algo/stage2_config.hpp"
+#include "apes/algo/stage2_objectives.hpp"
 #include "apes/algo/stage2_types.hpp"
 #include "apes/algo/training_state.hpp"
 #include "apes/autodiff.hpp"
@@ -78,11 +83,15 @@ template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
 requires TaskEnvironment<E> && std::copy_constructible<E>
 class Stage2 {
  public:
-  static constexpr bool flat = M::flat_policy;
-  static constexpr bool reuse_low = M::reuses_low_level;
-  static constexpr bool has_prior = PriorSpec<typename M::prior>;
-  static constexpr KlLevel level = M::kl_level;
-  static constexpr bool sac = !has_prior && level == KlLevel::a;  // RecSac, HierRecSac
+  /// pi's shape and the policy objective, as the method names them (algo/stage2_actors.hpp,
+  /// algo/stage2_objectives.hpp), and the frozen prior (or none).
+  using Actor = typename M::actor::template type<E, PolicySpec, FlatSpec>;
+  using Objective = typename M::objective;
+  using Prior = algo::Stage2Prior<typename M::prior, E, PolicySpec::latents>;
+  static constexpr bool flat = Actor::flat;
+  static constexpr bool has_prior = Prior::present;
+  /// Whether the method reuses stage-1 modules (its prior, or pi^L).
+  static constexpr bool needs_stage1 = Actor::needs_stage1 || has_prior;
   static constexpr int K = PolicySpec::latents;
   static constexpr Index d = static_cast<Index>(E::action_dim);
   using HighIgf = typename PolicySpec::high::igf;
@@ -95,10 +104,8 @@ class Stage2 {
   using Callback = std::function<void(const Stage2Progress&)>;
   using Checkpoint = std::function<void()>;
 
-  static_assert(!(reuse_low && flat), "a flat policy has no low level to reuse");
-  static_assert(!(reuse_low && level == KlLevel::a),
+  static_assert(!(Actor::reuses_low_level && Objective::level == KlLevel::a),
                 "a reused (frozen) low level is regularised at the latent level");
-  static_assert(!has_prior || PolicySpec::latents == K);
   static_assert(std::same_as<typename FlatSpec::igf, HighIgf>,
                 "RecSAC's flat policy sees pi^H's input (x_k)");
 
@@ -122,10 +129,10 @@ class Stage2 {
   double alpha() const { return temperature_.alpha(); }
   /// The trainable policy parameters (pi^H, plus pi^L or the flat pi when they are new).
   const nn::ParameterList<Real>& trainable() const { return trainable_; }
-  Hier& policy() requires(!flat) { return pi_; }
-  FlatPi& flat_policy() requires flat { return pi_flat_; }
+  Hier& policy() requires(!flat) { return actor_.net(); }
+  FlatPi& flat_policy() requires flat { return actor_.net(); }
   /// The frozen prior pi_0 as stage 1 trained it (an empty stand-in for a method without one).
-  auto& prior() { return prior_; }
+  auto& prior() { return prior_.net(); }
 
   // --- collection ---------------------------------------------------------------------------
 
@@ -230,11 +237,7 @@ class Stage2 {
   }
 
  private:
-  /// pi's values at every batch row; Var members are on tape_.
-  struct Forward {
-    ad::Var<Real> logits;                // n x K (hierarchical)
-    GaussianHeads<ad::Var<Real>> heads;  // n x K d each (new low level) or n x d (flat)
-  };
+  using Forward = algo::ActorForward;
 
   static const Stage2Config& checked(const Stage2Config& c) {
     if (auto problem = c.validate()) throw Error(*problem, "Stage2Config");
@@ -253,30 +256,10 @@ class Stage2 {
     env.set_task(task);
     return static_cast<std::size_t>(env.horizon());
   }
-  static std::vector<Index> to_index(const std::vector<std::int64_t>& v) {
-    return std::vector<Index>(v.begin(), v.end());
-  }
-  static ModuleConfig module(const std::vector<std::int64_t>& hidden, double ls_min = -20,
-                             double ls_max = 2) {
-    ModuleConfig m;
-    m.hidden = to_index(hidden);
-    m.tanh = Tanh{ls_min, ls_max};
-    return m;
-  }
   static void concat_into(MatrixR& out, const MatrixR& left, const MatrixR& right) {
     out.resize(left.rows(), left.cols() + right.cols());
     out.leftCols(left.cols()) = left;
     out.rightCols(right.cols()) = right;
-  }
-  static constexpr int num_actions() { return flat ? 1 : K; }
-
-  /// Every policy parameter, trained or frozen.
-  nn::ParameterList<Real> policy_parameters() {
-    if constexpr (flat) {
-      return pi_flat_.all_parameters();
-    } else {
-      return pi_.all_parameters();
-    }
   }
   /// Both online and both target critics.
   nn::ParameterList<Real> critic_parameters() {
@@ -303,48 +286,19 @@ class Stage2 {
            ")";
   }
 
-  // The prior-specific members are templates (P is always M::prior) so that the explicit
-  // instantiation of a method without such a prior does not instantiate them.
-  template <class P = typename M::prior>
-  void register_prior_inputs() {
-    if constexpr (requires { typename P::flat; }) {
-      batch_.template add_input<typename P::flat::igf>();
-    } else {
-      batch_.template add_input<typename P::high::igf>();
-      if constexpr (requires { typename P::low; })
-        batch_.template add_input<typename P::low::igf>();
-    }
-  }
-
   // --- acting -------------------------------------------------------------------------------
 
   /// The action at the last step of `ep` (batch 1, tape-free); log mu of the stored (clipped)
   /// action into *log_mu when given.
-  Action act(const data::Episode<E>& ep, bool deterministic, Rng& rng, Real* log_mu);
+  Action act(const data::Episode<E>& ep, bool deterministic, Rng& rng, Real* log_mu) {
+    return actor_.act(ep, deterministic, rng, log_mu, config_.action_clip);
+  }
 
   // --- the update's pieces ------------------------------------------------------------------
 
   void gather_episodes();
 
   Forward policy_forward();
-
-  const Tanh& distribution() const {
-    if constexpr (flat) {
-      return pi_flat_.distribution();
-    } else {
-      return pi_.distribution();
-    }
-  }
-
-  /// The pre-squash mean and log-std of action component (z, j) at row i.
-  std::pair<Real, Real> head(const Forward& f, Index i, Index z, Index j) const {
-    if constexpr (!flat && reuse_low) {
-      const Index w = K * d;
-      return {low_heads_(i, z * d + j), low_heads_(i, w + z * d + j)};
-    } else {
-      return {f.heads.mean.value()(i, z * d + j), f.heads.log_std.value()(i, z * d + j)};
-    }
-  }
 
   /// One action per latent and row: u_z = mu_z + sigma_z eps_z, a_z = tanh(u_z) (n x d each).
   void sample_latent_actions(const Forward& f);
@@ -354,40 +308,7 @@ class Stage2 {
 
   void retrace_targets();
 
-  /// The prior's tape-free latent logits (latent-level prior).
-  template <class P = typename M::prior>
-  const MatrixR& prior_logits() {
-    return prior_.high().forward(batch_.template input<typename P::high::igf>(), prior_ws_);
-  }
-
   void policy_step(const Forward& f, const MatrixR& x, const MatrixR& valid);
-
-  /// The action-level prior's outputs on the tape (its parameters are frozen: never stepped).
-  template <class P = typename M::prior>
-  void prior_forward(ad::Var<Real>& l0, ad::Var<Real>& mean, ad::Var<Real>& log_std) {
-    nn::zero_grad(prior_.all_parameters());
-    if constexpr (requires { typename P::flat; }) {
-      const auto h = prior_.net().forward(tape_, batch_.template input<typename P::flat::igf>());
-      mean = h.mean;
-      log_std = h.log_std;
-    } else {
-      auto& mix = prior_.mixture();
-      l0 = mix.high().forward(tape_, batch_.template input<typename P::high::igf>());
-      const auto h = mix.low().forward(tape_, batch_.template input<typename P::low::igf>());
-      mean = h.mean;
-      log_std = h.log_std;
-    }
-  }
-  template <class P = typename M::prior>
-  ad::Var<Real> prior_log_prob(ad::Var<Real> l0, ad::Var<Real> mean, ad::Var<Real> log_std,
-                               ad::Var<Real> u) {
-    if constexpr (requires { typename P::flat; }) {
-      (void)l0;
-      return prior_.net().distribution().log_prob(mean, log_std, u);
-    } else {
-      return mixture_log_prob<Real>(prior_.mixture().distribution(), l0, mean, log_std, u);
-    }
-  }
 
   void push_return(double r) {
     recent_[recent_next_ % recent_.size()] = r;
@@ -401,20 +322,6 @@ class Stage2 {
     return s / double(n);
   }
 
-  struct NoNet {
-    nn::ParameterList<Real> all_parameters() { return {}; }
-  };
-  // PriorNet needs a valid PriorSpec (named only then); NoNet stands in otherwise.
-  template <bool P, class = void>
-  struct prior_type {
-    using type = NoNet;
-  };
-  template <class V>
-  struct prior_type<true, V> {
-    using type = PriorNet<typename M::prior, E, K, Real>;
-  };
-  using PriorType = typename prior_type<has_prior>::type;
-
   Stage2Config config_;
   E environment_;  // copied for every episode
   typename E::Task task_;
@@ -422,9 +329,8 @@ class Stage2 {
   Rng rng_, collect_rng_;
   data::EpisodeReplay<E> replay_;
   data::Batch<E> batch_;
-  Hier pi_;
-  FlatPi pi_flat_;
-  PriorType prior_;
+  Actor actor_;
+  Prior prior_;
   std::optional<algo::DoubleCritic<Real>> critic_;
   nn::ParameterList<Real> trainable_;
   nn::Adam<Real> pi_opt_;
@@ -432,20 +338,8 @@ class Stage2 {
   data::Episode<E> episode_, eval_episode_;
   std::vector<std::size_t> sample_;
   ad::Tape<Real> tape_;
-  typename Hier::Workspace act_ws_;
-  typename FlatPi::Workspace flat_ws_;
-  typename Hier::Low::Workspace low_ws_;
-  template <class N>
-  static auto prior_workspace() {
-    if constexpr (requires { typename N::High::Workspace; }) {
-      return typename N::High::Workspace{};
-    } else {
-      return 0;
-    }
-  }
-  decltype(prior_workspace<PriorType>()) prior_ws_;
-  MatrixR xh1_, xl1_, weights_, low_heads_, exec_a_, xa_, q1_, q2_, value1_, value2_;
-  MatrixR reward_, log_mu_, ratio_, targets_, scratch_, traces_, y_, qz_, packed_, logit_row_;
+  MatrixR exec_a_, xa_, q1_, q2_, value1_, value2_;
+  MatrixR reward_, log_mu_, ratio_, targets_, scratch_, traces_, y_, qz_;
   std::vector<MatrixR> eps_, uz_, az_;
   std::array<MatrixR, 2> lq_;
   std::vector<Index> length_;

@@ -24,8 +24,8 @@ void Stage2<E, PolicySpec, FlatSpec, M>::save_state(W& w) {
   state["recent"] = recent;
   state["curve"] = curve;
   const nlohmann::json none = nlohmann::json::object();
-  w.add_parameters("pi", policy_parameters(), none);
-  if constexpr (has_prior) w.add_parameters("prior", prior_.all_parameters(), none);
+  w.add_parameters("pi", actor_.all_parameters(), none);
+  prior_.save(w);
   w.add_parameters("critic", critic_parameters(), none);
   w.add_parameters("log_alpha", temperature_.parameters(), none);
   algo::save_adam(w, "adam-pi", pi_opt_, trainable_, state);
@@ -41,12 +41,9 @@ requires TaskEnvironment<E> && std::copy_constructible<E>
 template <algo::StateReader C>
 void Stage2<E, PolicySpec, FlatSpec, M>::load_state(const C& ck) {
   const nlohmann::json state = ck.read_json("state");
-  auto pi = policy_parameters(), q = critic_parameters();
+  auto pi = actor_.all_parameters(), q = critic_parameters();
   ck.load_parameters("pi", pi);
-  if constexpr (has_prior) {
-    auto prior = prior_.all_parameters();
-    ck.load_parameters("prior", prior);
-  }
+  prior_.load(ck);
   ck.load_parameters("critic", q);
   ck.load_parameters("log_alpha", temperature_.parameters());
   algo::load_adam(ck, "adam-pi", pi_opt_, trainable_, state);
@@ -95,57 +92,20 @@ Stage2<E, PolicySpec, FlatSpec, M>::Stage2(const Stage2Config& config, const typ
       pi_opt_(nn::AdamConfig{.lr = config.pi_lr}),
       temperature_(config.initial_alpha, config.target_entropy_per_dim * double(d),
                    config.alpha_lr) {
-  if constexpr (has_prior || reuse_low)
-    check(stage1 != nullptr, std::string("method ") + std::string(M::name) +
-                                 " reuses stage-1 modules: give the stage-1 run (--from)");
-  if (config.pretrained_high_level) {
-    check(!flat, std::string("method ") + std::string(M::name) +
-                     " has no high level to take from stage 1 (pretrained_high_level)");
-    check(stage1 != nullptr,
-          "pretrained_high_level reuses stage 1's pi^H: give the stage-1 run (--from)");
-  }
+  check(!needs_stage1 || stage1 != nullptr,
+        std::string("method ") + std::string(M::name) +
+            " reuses stage-1 modules: give the stage-1 run (--from)");
   Rng init(config.seed, 12);
-  // Table 5's covariate-shift variant starts pi^H from stage 1's (and trains it); pi^H then
-  // has stage 1's sizes.
-  ModuleConfig high =
-      module(config.pretrained_high_level ? stage1->high_hidden : config.high_hidden);
-  if constexpr (flat) {
-    pi_flat_ = FlatPi(module(config.low_hidden, config.low_log_std_min, config.low_log_std_max),
-                      init, "pi");
-  } else {
-    ModuleConfig low =
-        reuse_low ? module(stage1->low_hidden, stage1->low_log_std_min, stage1->low_log_std_max)
-                  : module(config.low_hidden, config.low_log_std_min, config.low_log_std_max);
-    pi_ = Hier(high, low, init, "pi");
-    if (config.pretrained_high_level)
-      nn::load_parameters(stage1->checkpoint / "pi_h.params", pi_.high().all_parameters());
-    if constexpr (reuse_low)
-      nn::load_parameters(stage1->checkpoint / "pi_l.params", pi_.low().all_parameters());
-  }
-  if constexpr (has_prior) {
-    ModuleConfig prior_high = module(stage1->prior_hidden);
-    ModuleConfig prior_low =
-        module(stage1->prior_hidden, stage1->prior_log_std_min, stage1->prior_log_std_max);
-    prior_high.mask_form = prior_low.mask_form = stage1->mask_form;
-    prior_high.scale_inputs = prior_low.scale_inputs = stage1->scale_prior_inputs;
-    prior_ = PriorType(prior_high, prior_low, init, std::string(M::name));
-    nn::load_parameters(stage1->checkpoint / (std::string(M::name) + ".params"),
-                        prior_.all_parameters());
-  }
+  actor_ = Actor(config, stage1, init, M::name);
+  prior_ = Prior(stage1, init, M::name);
   critic_.emplace(static_cast<Index>(igf::input_size_v<CriticIgf, E>), d,
-                  algo::CriticConfig{to_index(config.critic_hidden), config.q_lr, config.tau,
-                                     config.q_grad_clip},
+                  algo::CriticConfig{algo::actor_detail::to_index(config.critic_hidden),
+                                     config.q_lr, config.tau, config.q_grad_clip},
                   init);
-  if constexpr (flat) {
-    trainable_ = pi_flat_.all_parameters();
-  } else if constexpr (reuse_low) {
-    trainable_ = pi_.high().all_parameters();
-  } else {
-    trainable_ = pi_.all_parameters();
-  }
+  trainable_ = actor_.trainable();
   batch_.template add_input<HighIgf>();
   batch_.template add_input<LowIgf>();
-  if constexpr (has_prior) register_prior_inputs();
+  prior_.register_inputs(batch_);
   episode_.reserve(horizon_);
 }
 
@@ -242,65 +202,8 @@ requires TaskEnvironment<E> && std::copy_constructible<E>
 void Stage2<E, PolicySpec, FlatSpec, M>::save_checkpoint(const std::filesystem::path& dir) {
   std::filesystem::create_directories(dir);
   const nlohmann::json meta = {{"stage", 2}, {"method", std::string(M::name)}};
-  if constexpr (flat) {
-    nn::save_parameters(dir / "pi.params", pi_flat_.all_parameters(), meta);
-  } else {
-    nn::save_parameters(dir / "pi_h.params", pi_.high().all_parameters(), meta);
-    if constexpr (!reuse_low)
-      nn::save_parameters(dir / "pi_l.params", pi_.low().all_parameters(), meta);
-  }
+  actor_.save_checkpoint(dir, meta);
   nn::save_parameters(dir / "critic.params", critic_parameters(), meta);
-}
-
-template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
-requires TaskEnvironment<E> && std::copy_constructible<E>
-auto Stage2<E, PolicySpec, FlatSpec, M>::act(const data::Episode<E>& ep, bool deterministic,
-                                             Rng& rng, Real* log_mu) -> Action {
-  const std::size_t t = ep.actions.size();
-  constexpr auto hs = igf::input_size_v<HighIgf, E>;
-  xh1_.resize(1, static_cast<Index>(hs));
-  igf::Input<HighIgf, E>::write(t, ep.observations, ep.actions, ep.task,
-                                std::span<Real>(xh1_.data(), hs));
-  std::array<Real, E::action_dim> u{};
-  const Tanh& dist = distribution();
-  const MatrixR* logits = nullptr;
-  const MatrixR* heads = nullptr;
-  if constexpr (flat) {
-    // A flat head is a packed low level with one component.
-    heads = &pi_flat_.forward(xh1_, flat_ws_);
-    sample_component(dist, *heads, 0, 0, deterministic, rng, std::span<Real>(u));
-  } else {
-    constexpr auto ls = igf::input_size_v<LowIgf, E>;
-    xl1_.resize(1, static_cast<Index>(ls));
-    igf::Input<LowIgf, E>::write(t, ep.observations, ep.actions, ep.task,
-                                 std::span<Real>(xl1_.data(), ls));
-    logits = &pi_.high().forward(xh1_, act_ws_.high);
-    heads = &pi_.low().forward(xl1_, act_ws_.low);
-    const Index z =
-        deterministic ? Categorical<K>::mode(*logits, 0) : Categorical<K>::sample(*logits, 0, rng);
-    sample_component(dist, *heads, 0, z, deterministic, rng, std::span<Real>(u));
-  }
-  const Action a = ActionMap<E>::to_env(std::span<const Real>(u));
-  if (log_mu) {
-    // The density of the action as stored (clipped before atanh), so that the ratio pi / mu
-    // of an update compares the same value.
-    std::array<Real, E::action_dim> uc{};
-    ActionMap<E>::target(a, config_.action_clip, std::span<Real>(uc));
-    if constexpr (flat) {
-      Real lp = 0;
-      for (Index j = 0; j < d; ++j) {
-        const Real lsd = dist.clip_log_std((*heads)(0, d + j));
-        const Real e = (uc[std::size_t(j)] - (*heads)(0, j)) * math::exp(-lsd);
-        lp += Real(-0.5) * e * e - lsd - math::half_log_2pi<Real> -
-              dist::detail::log_dtanh(uc[std::size_t(j)]);
-      }
-      *log_mu = lp;
-    } else {
-      *log_mu =
-          mixture_log_prob_packed_row<Real>(dist, *logits, *heads, 0, std::span<const Real>(uc));
-    }
-  }
-  return a;
 }
 
 }  // namespace apes

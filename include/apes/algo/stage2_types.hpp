@@ -19,15 +19,18 @@
 
 namespace apes {
 
-/// A stage-2 method: its run-time name, its prior (a PriorSpec, or any other type for "none") and
-/// its stage-2 shape (methods/priors.hpp).
+/// A stage-2 method: its run-time name, its prior (a PriorSpec, or any other type for "none"),
+/// pi's shape (an actor tag of algo/stage2_actors.hpp: actor::Flat, actor::FrozenLow,
+/// actor::Hierarchical) and its policy objective (algo/stage2_objectives.hpp:
+/// objective::LatentLevel, objective::ActionLevel, objective::Sac); methods/priors.hpp.
 template <class M>
 concept Stage2Method = requires {
   { M::name } -> std::convertible_to<std::string_view>;
   typename M::prior;
-  { M::reuses_low_level } -> std::convertible_to<bool>;
-  { M::flat_policy } -> std::convertible_to<bool>;
-  { M::kl_level } -> std::convertible_to<KlLevel>;
+  typename M::actor;
+  typename M::objective;
+  { M::objective::level } -> std::convertible_to<KlLevel>;
+  { M::actor::reuses_low_level } -> std::convertible_to<bool>;
 };
 
 /// Where the reused modules come from: a stage-1 checkpoint directory (Stage1::save_checkpoint)

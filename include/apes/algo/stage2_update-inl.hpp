@@ -29,13 +29,8 @@ const Stage2Losses& Stage2<E, PolicySpec, FlatSpec, M>::update() {
   q1_ = *tq[0];
   q2_ = *tq[1];
   critic_->latent_q(true, x, std::span<const MatrixR>(az_), lq_);
-  if constexpr (flat) {
-    value1_ = lq_[0];
-    value2_ = lq_[1];
-  } else {
-    value1_ = (weights_.array() * lq_[0].array()).rowwise().sum().matrix();
-    value2_ = (weights_.array() * lq_[1].array()).rowwise().sum().matrix();
-  }
+  actor_.value(lq_[0], value1_);
+  actor_.value(lq_[1], value2_);
   log_ratio(f);
   retrace_targets();
   losses_.critic = critic_->update(xa_, y_, valid);
@@ -75,27 +70,15 @@ void Stage2<E, PolicySpec, FlatSpec, M>::gather_episodes() {
 template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
 requires TaskEnvironment<E> && std::copy_constructible<E>
 auto Stage2<E, PolicySpec, FlatSpec, M>::policy_forward() -> Forward {
-  Forward f;
-  if constexpr (flat) {
-    f.heads = pi_flat_.forward(tape_, batch_.template input<HighIgf>());
-  } else {
-    f.logits = pi_.high().forward(tape_, batch_.template input<HighIgf>());
-    weights_ = ad::eval::softmax_rows(f.logits.value());
-    if constexpr (reuse_low) {
-      low_heads_ = pi_.low().forward(batch_.template input<LowIgf>(), low_ws_);  // frozen
-    } else {
-      f.heads = pi_.low().forward(tape_, batch_.template input<LowIgf>());
-    }
-  }
-  return f;
+  return actor_.forward(tape_, batch_);
 }
 
 template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
 requires TaskEnvironment<E> && std::copy_constructible<E>
 void Stage2<E, PolicySpec, FlatSpec, M>::sample_latent_actions(const Forward& f) {
   const Index n = batch_.rows();
-  const Tanh& dist = distribution();
-  const std::size_t na = static_cast<std::size_t>(num_actions());
+  const Tanh& dist = actor_.distribution();
+  const std::size_t na = static_cast<std::size_t>(Actor::actions);
   eps_.resize(na);
   uz_.resize(na);
   az_.resize(na);
@@ -106,7 +89,7 @@ void Stage2<E, PolicySpec, FlatSpec, M>::sample_latent_actions(const Forward& f)
     for (Index i = 0; i < n; ++i)
       for (Index j = 0; j < d; ++j) {
         const Real e = static_cast<Real>(rng_.normal());
-        const auto [mu, ls] = head(f, i, z, j);
+        const auto [mu, ls] = actor_.head(f, i, z, j);
         eps_[zi](i, j) = e;
         uz_[zi](i, j) = mu + math::exp(dist.clip_log_std(ls)) * e;
       }
@@ -119,26 +102,11 @@ requires TaskEnvironment<E> && std::copy_constructible<E>
 void Stage2<E, PolicySpec, FlatSpec, M>::log_ratio(const Forward& f) {
   const Index B = Index(sample_.size()), T = Index(horizon_), S = T + 1;
   const MatrixR& u = batch_.targets();
-  const Tanh& dist = distribution();
   ratio_.setZero(B, T);
   for (Index b = 0; b < B; ++b)
     for (Index t = 0; t < length_[std::size_t(b)]; ++t) {
       const Index row = b * S + t;
-      Real lp = 0;
-      if constexpr (flat) {
-        lp = dist.log_prob_row(f.heads.mean.value(), f.heads.log_std.value(), u, row);
-      } else if constexpr (reuse_low) {
-        lp = mixture_log_prob_packed_row<Real>(
-            dist, f.logits.value(), low_heads_, row,
-            std::span<const Real>(u.row(row).data(), std::size_t(d)));
-      } else {
-        packed_.resize(1, 2 * K * d);
-        packed_.leftCols(K * d) = f.heads.mean.value().row(row);
-        packed_.rightCols(K * d) = f.heads.log_std.value().row(row);
-        logit_row_ = f.logits.value().row(row);
-        lp = mixture_log_prob_packed_row<Real>(
-            dist, logit_row_, packed_, 0, std::span<const Real>(u.row(row).data(), std::size_t(d)));
-      }
+      const Real lp = actor_.log_prob_row(f, u, row);
       ratio_(b, t) = lp - log_mu_(b, t);
     }
 }
@@ -180,83 +148,10 @@ requires TaskEnvironment<E> && std::copy_constructible<E>
 void Stage2<E, PolicySpec, FlatSpec, M>::policy_step(const Forward& f, const MatrixR& x,
                                                      const MatrixR& valid) {
   auto& t = tape_;
-  ad::Var<Real> loss;
-  if constexpr (level == KlLevel::z) {
-    // Q at each latent's (frozen) action: values only, the gradient flows through pi^H(z|x).
-    critic_->latent_q(false, x, std::span<const MatrixR>(az_), lq_);
-    qz_ = lq_[0].cwiseMin(lq_[1]);
-    const MatrixR* prior = nullptr;
-    if constexpr (has_prior) prior = &prior_logits();
-    const auto v =
-        algo::LatentKl<K>{config_.beta_0, config_.beta_u}(t, f.logits, qz_, prior, valid);
-    loss = v.loss;
-    losses_.q_mean = v.q_mean;
-    losses_.kl_uniform = v.kl_uniform;
-    if constexpr (has_prior) losses_.kl_prior = v.kl_prior;
-  } else {
-    // Action level: reparameterised a_z, exact mixture densities.
-    const Real alpha = Real(this->alpha());
-    const Tanh& dist = distribution();
-    const algo::ActionKl objective{config_.beta_0, config_.beta_u, d};
-    std::vector<ad::Var<Real>> terms, logps, qs, logp0s;
-    [[maybe_unused]] ad::Var<Real> l0, h0m, h0s;
-    if constexpr (has_prior) prior_forward(l0, h0m, h0s);
-    const auto xin = t.constant(x);
-    for (int zi = 0; zi < num_actions(); ++zi) {
-      const std::size_t z = static_cast<std::size_t>(zi);
-      ad::Var<Real> u;
-      if constexpr (flat) {
-        u = f.heads.mean +
-            ad::exp(dist.clip_log_std(f.heads.log_std)) * policy_detail::view(t, eps_[z]);
-      } else {
-        u = ad::slice_cols(f.heads.mean, Index(z) * d, d) +
-            ad::exp(dist.clip_log_std(ad::slice_cols(f.heads.log_std, Index(z) * d, d))) *
-                policy_detail::view(t, eps_[z]);
-      }
-      const auto a = ad::tanh(u);
-      const auto qv = critic_->q_fixed(t, ad::concat_cols({xin, a}));
-      const auto qmin = ad::minimum(qv[0], qv[1]);
-      ad::Var<Real> logp;
-      if constexpr (flat) {
-        logp = dist.log_prob(f.heads.mean, f.heads.log_std, u);
-      } else {
-        logp = mixture_log_prob(dist, f.logits, f.heads, u);
-      }
-      ad::Var<Real> term;
-      if constexpr (sac) {
-        term = algo::Temperature<Real>::term(qmin, logp, alpha);
-      } else if constexpr (has_prior) {
-        const auto logp0 = prior_log_prob(l0, h0m, h0s, u);
-        term = objective.term(qmin, logp, &logp0);
-        logp0s.push_back(logp0);
-      } else {
-        term = objective.term(qmin, logp, nullptr);
-      }
-      terms.push_back(term);
-      logps.push_back(logp);
-      qs.push_back(qmin);
-    }
-    ad::Var<Real> total, mean_logp, mean_q, mean_logp0;
-    if constexpr (flat) {
-      total = ad::masked_mean(terms[0], valid);
-      mean_logp = ad::masked_mean(logps[0], valid);
-      mean_q = ad::masked_mean(qs[0], valid);
-    } else {
-      const auto q = ad::softmax_rows(f.logits);
-      total = ad::masked_mean(ad::row_sum(q * ad::concat_cols(terms)), valid);
-      const auto qd = policy_detail::view(t, weights_);
-      mean_logp = ad::masked_mean(ad::row_sum(qd * ad::concat_cols(logps)), valid);
-      mean_q = ad::masked_mean(ad::row_sum(qd * ad::concat_cols(qs)), valid);
-      if constexpr (has_prior)
-        mean_logp0 = ad::masked_mean(ad::row_sum(qd * ad::concat_cols(logp0s)), valid);
-    }
-    loss = -total;
-    const double lp = mean_logp.value()(0, 0);
-    losses_.q_mean = mean_q.value()(0, 0);
-    losses_.kl_uniform = objective.kl_uniform(lp);
-    if constexpr (has_prior) losses_.kl_prior = lp - mean_logp0.value()(0, 0);
-    if constexpr (sac) losses_.alpha = temperature_.step(lp, step_name());
-  }
+  algo::PolicyStepInputs<E, Actor, Prior> in{t,   f,     actor_,     prior_, *critic_, batch_,
+                                             x,   valid, eps_,       az_,    config_,  temperature_,
+                                             lq_, qz_,   step_name()};
+  const ad::Var<Real> loss = Objective::loss(in, losses_);
   t.backward(loss);
   const double norm = config_.grad_clip > 0 ? nn::clip_grad_norm(trainable_, config_.grad_clip)
                                             : nn::grad_norm(trainable_);

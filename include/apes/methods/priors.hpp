@@ -16,10 +16,12 @@
 //   apes-h1-kl-a    x_{t-1:t}              s_t (own)     a          no              pi^H_0, pi^L_0
 //   apes-h1-flat    (flat prior on x_{t-1:t})            a          no              pi^L_0 (flat)
 //
-// Stage-2 shape: `reuses_low_level` (pi^L comes frozen from stage 1, so only pi^H learns and
-// the objective is over z exactly), `flat_policy` (one tanh Gaussian on x_k instead of
-// pi^H pi^L) and `kl_level` (where the regulariser acts: the latent z or the action a). The
-// three methods without a learnt prior regularise against the uniform prior at that level
+// Stage-2 composition (Composition<actor, objective>): pi's shape (algo/stage2_actors.hpp:
+// FrozenLow, pi^L comes frozen from stage 1 so only pi^H learns; Hierarchical, a new pi^H pi^L;
+// Flat, one tanh Gaussian on x_k) and the policy objective (algo/stage2_objectives.hpp:
+// LatentLevel, exact over z; ActionLevel, reparameterised actions; Sac, with the automatic
+// temperature). The flags reuses_low_level, flat_policy and kl_level follow from the two. The
+// methods without a learnt prior regularise against the uniform prior at their level, or are SAC
 // (docs/stage2.md).
 #pragma once
 
@@ -27,6 +29,8 @@
 #include <string_view>
 #include <type_traits>
 
+#include "apes/algo/stage2_actors.hpp"
+#include "apes/algo/stage2_objectives.hpp"
 #include "apes/dist/categorical.hpp"
 #include "apes/dist/tanh_gaussian.hpp"
 #include "apes/igf/inputs.hpp"
@@ -51,19 +55,26 @@ struct NoPrior {
   static constexpr KlLevel kl_level = KlLevel::z;  // unused; the method's own kl_level counts
 };
 
+/// A method's stage-2 composition: pi's shape (an actor tag) and its policy objective, with the
+/// flags that describe them (for tables and plans; the trainer reads the two types).
+template <class Actor, class Objective>
+struct Composition {
+  using actor = Actor;
+  using objective = Objective;
+  static constexpr bool reuses_low_level = Actor::reuses_low_level;
+  static constexpr bool flat_policy = Actor::flat;
+  static constexpr KlLevel kl_level = Objective::level;
+};
+
 namespace detail {
-/// The stage-2 shape of a method with a prior shared with pi^L (KL over z, pi^L reused).
-struct LatentTransfer {
-  static constexpr bool reuses_low_level = true;
-  static constexpr bool flat_policy = false;
-  static constexpr KlLevel kl_level = KlLevel::z;
-};
-/// The stage-2 shape of a method regularised at the action level with a new pi^H pi^L.
-struct ActionTransfer {
-  static constexpr bool reuses_low_level = false;
-  static constexpr bool flat_policy = false;
-  static constexpr KlLevel kl_level = KlLevel::a;
-};
+/// A method with a prior shared with pi^L: KL over z, pi^L reused.
+using LatentTransfer = Composition<algo::actor::FrozenLow, algo::objective::LatentLevel>;
+/// A method regularised at the action level with a new pi^H pi^L.
+using ActionTransfer = Composition<algo::actor::Hierarchical, algo::objective::ActionLevel>;
+/// SAC on a new pi^H pi^L (Hier-RecSAC).
+using HierSac = Composition<algo::actor::Hierarchical, algo::objective::Sac>;
+/// SAC on a flat pi (RecSAC).
+using FlatSac = Composition<algo::actor::Flat, algo::objective::Sac>;
 }  // namespace detail
 
 struct Apes : detail::LatentTransfer {
@@ -99,14 +110,13 @@ struct ApesNoPrior : detail::LatentTransfer {
   static constexpr std::string_view name = "apes-no-prior";
   using prior = NoPrior;
 };
-struct HierRecSac : detail::ActionTransfer {
+struct HierRecSac : detail::HierSac {
   static constexpr std::string_view name = "hier-rec-sac";
   using prior = NoPrior;
 };
-struct RecSac : detail::ActionTransfer {
+struct RecSac : detail::FlatSac {
   static constexpr std::string_view name = "rec-sac";
   using prior = NoPrior;
-  static constexpr bool flat_policy = true;
 };
 
 /// Whether method M has a learnt prior (and so needs a stage-1 run).
