@@ -45,8 +45,8 @@ namespace apes::io {
 
 /// One block of runs: every task × method × seed of one environment.
 struct SweepGroup {
-  std::string env = "corridor";
-  std::vector<std::string> tasks;       // transfer tasks; empty with no methods (stage 1 only)
+  std::string env;                 // empty: the catalog's first environment (the command's default)
+  std::vector<std::string> tasks;  // transfer tasks; empty with no methods (stage 1 only)
   std::vector<std::string> methods;     // empty: the stage-1 runs of `seeds` only
   std::vector<std::uint64_t> seeds;     // empty: the spec's seeds
   std::vector<std::string> stage2_set;  // `apes transfer --set` overrides of this group's runs
@@ -65,7 +65,8 @@ struct SweepGroup {
   static auto fields() {
     using G = SweepGroup;
     return std::tuple{
-        field("env", &G::env, "environment of the group's runs", non_empty{}),
+        field("env", &G::env,
+              "environment of the group's runs (absent or empty: the command's default)"),
         field("tasks", &G::tasks, "transfer tasks (empty only for a stage-1 group)"),
         field("methods", &G::methods,
               "stage-2 methods (empty: only the stage-1 runs of the group's seeds)"),
@@ -114,8 +115,9 @@ struct SweepSpec {
   }
 };
 
-/// What expand() checks names against: the environments with their transfer tasks, and the
-/// methods with whether each reuses stage-1 modules.
+/// What expand() checks names against: the environments with their transfer tasks (the first is
+/// the environment of a group that names none), and the methods with whether each reuses
+/// stage-1 modules.
 struct SweepCatalog {
   struct Env {
     std::string name;
@@ -227,7 +229,8 @@ inline std::vector<PlannedRun> expand(const SweepSpec& spec, const SweepCatalog&
     return id;
   };
   for (std::size_t g = 0; g < spec.groups.size(); ++g) {
-    const SweepGroup& group = spec.groups[g];
+    SweepGroup group = spec.groups[g];
+    if (group.env.empty() && !catalog.envs.empty()) group.env = catalog.envs.front().name;
     const std::string key = cat("groups[", std::to_string(g), "]");
     const auto env = std::find_if(catalog.envs.begin(), catalog.envs.end(),
                                   [&](const auto& e) { return e.name == group.env; });
