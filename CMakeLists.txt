@@ -101,31 +101,31 @@ if(APES_USE_BLAS AND apes_compiles_code)
   target_link_libraries(apes_build_flags INTERFACE ${BLAS_LIBRARIES})
 endif()
 
-# --- apes_trainers: the common trainers, compiled once ------------------------------------------
+# --- apes_precompiled: the common trainers, compiled once ------------------------------------------
 # Stage 1 of methods::Stage1Priors and stage 2 of every method on CorridorMaze, for the command, the
 # examples and the tests: apes/paper/corridor.hpp lists them once, as definitions in
-# apps/trainers/corridor.cpp and as declarations everywhere else. It is a build-time library only:
+# precompiled/corridor.cpp and as declarations everywhere else. It is a build-time library only:
 # the installed toolkit stays header-only. One translation unit for the trainers, one for the JSON
-# file and config functions (apps/trainers/io.cpp) and one for the autodiff ops
-# (apps/trainers/autodiff.cpp), which compile beside it (docs/performance.md, "Compile time"). The
+# file and config functions (precompiled/io.cpp) and one for the autodiff ops
+# (precompiled/autodiff.cpp), which compile beside it (docs/performance.md, "Compile time"). The
 # benchmarks link it too, for the ops.
 #
-# With the command and the Stack domain, the Stack domain's eleven trainers (apps/trainers/stack.hpp)
+# With the command and the Stack domain, the Stack domain's eleven trainers (precompiled/stack.hpp)
 # join CorridorMaze's in that one unit (a unity group): the two lists share the critic, the
 # optimiser, the networks and the checkpoint code, which one unit compiles once (51 s of CPU against
 # 35 + 38 s as two units). The library then links Bullet, and every unit that links it sees the
 # Stack trainers as declarations (APES_PRECOMPILED_STACK_TRAINERS).
 if(APES_BUILD_EXAMPLES OR APES_BUILD_TESTS OR APES_BUILD_BENCHMARKS)
-  add_library(apes_trainers STATIC apps/trainers/corridor.cpp apps/trainers/io.cpp
-              apps/trainers/autodiff.cpp)
-  target_link_libraries(apes_trainers PUBLIC apes::apes apes_build_flags)
-  target_compile_definitions(apes_trainers PUBLIC APES_PRECOMPILED_TRAINERS=1)
+  add_library(apes_precompiled STATIC precompiled/corridor.cpp precompiled/io.cpp
+              precompiled/autodiff.cpp)
+  target_link_libraries(apes_precompiled PUBLIC apes::apes apes_build_flags)
+  target_compile_definitions(apes_precompiled PUBLIC APES_PRECOMPILED_TRAINERS=1)
   if(APES_BUILD_EXAMPLES AND APES_WITH_STACK)
-    target_sources(apes_trainers PRIVATE apps/trainers/stack.cpp)
-    target_link_libraries(apes_trainers PUBLIC apes::stack)
-    target_compile_definitions(apes_trainers PUBLIC APES_PRECOMPILED_STACK_TRAINERS=1)
-    set_target_properties(apes_trainers PROPERTIES UNITY_BUILD ON UNITY_BUILD_MODE GROUP)
-    set_source_files_properties(apps/trainers/corridor.cpp apps/trainers/stack.cpp
+    target_sources(apes_precompiled PRIVATE precompiled/stack.cpp)
+    target_link_libraries(apes_precompiled PUBLIC apes::stack)
+    target_compile_definitions(apes_precompiled PUBLIC APES_PRECOMPILED_STACK_TRAINERS=1)
+    set_target_properties(apes_precompiled PROPERTIES UNITY_BUILD ON UNITY_BUILD_MODE GROUP)
+    set_source_files_properties(precompiled/corridor.cpp precompiled/stack.cpp
                                 PROPERTIES UNITY_GROUP trainers)
   endif()
 endif()

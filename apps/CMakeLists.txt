@@ -27,7 +27,7 @@ endif()
 if(apes_cli_sources)
   add_executable(apes_cli ${apes_cli_sources})
   set_target_properties(apes_cli PROPERTIES OUTPUT_NAME apes RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
-  target_link_libraries(apes_cli PRIVATE apes::apes apes_trainers apes_build_flags CLI11::CLI11 nlohmann_json::nlohmann_json)
+  target_link_libraries(apes_cli PRIVATE apes::apes apes_precompiled apes_build_flags CLI11::CLI11 nlohmann_json::nlohmann_json)
   # One translation unit (APES_UNITY_CLI, on by default): every source of the command generates
   # the same CLI11 code (option parsing, the virtual members of its formatter and config classes),
   # the same JSON and checkpoint code and, for the Stack sources, Bullet's; one unit compiles it
@@ -43,7 +43,7 @@ if(apes_cli_sources)
                               <filesystem> <string> <vector>)
   endif()
   if(TARGET apes_stack)
-    # apes_trainers holds the Stack domain's trainers too (the top-level CMakeLists.txt).
+    # apes_precompiled holds the Stack domain's trainers too (the top-level CMakeLists.txt).
     target_link_libraries(apes_cli PRIVATE apes::stack)
     target_compile_definitions(apes_cli PRIVATE APES_CLI_WITH_STACK=1)
   endif()

@@ -8,8 +8,8 @@ foreach(src ${apes_benchmarks})
     continue()
   endif()
   add_executable(${name} ${src})
-  # apes_trainers: the autodiff ops compiled once (apes/autodiff/precompiled.hpp), the same code.
-  target_link_libraries(${name} PRIVATE apes_trainers benchmark::benchmark)
+  # apes_precompiled: the autodiff ops compiled once (apes/autodiff/precompiled.hpp), the same code.
+  target_link_libraries(${name} PRIVATE apes_precompiled benchmark::benchmark)
   if(name STREQUAL "bench_stack")
     target_link_libraries(${name} PRIVATE apes::stack)
   endif()

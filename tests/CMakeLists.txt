@@ -5,12 +5,12 @@ option(APES_UNITY_TESTS "Compile each test executable (a group of layers) as one
 
 # One Catch2 main, compiled once.
 add_library(apes_catch_main STATIC catch_main.cpp)
-target_link_libraries(apes_catch_main PUBLIC Catch2::Catch2 apes::apes apes_trainers apes_build_flags)
+target_link_libraries(apes_catch_main PUBLIC Catch2::Catch2 apes::apes apes_precompiled apes_build_flags)
 # The tests' own code (and Catch2's main) at -Og, after the build type's -O3: GCC's cheapest level
 # that still optimises. The four test units and Catch2's main compiled in 83 s of CPU at -Og
 # against 107 s at -O1 (the level before 2026-12-23), and ctest took the same time
 # (54.5 s against 53.8 s; docs/performance.md, "Compile time"). The code they test that the command
-# runs, the trainers of apes_trainers, keeps the build type's level; the command's tests
+# runs, the trainers of apes_precompiled, keeps the build type's level; the command's tests
 # (tests/cli) run the command itself. The sanitizer build's -O1 comes after this flag and wins.
 set(APES_TEST_OPTIMIZATION "-Og" CACHE STRING
     "Optimisation flag of the tests' own code, after the build type's (empty: the build type's)")

@@ -2,7 +2,7 @@
 // in its own translation unit so that bc.cpp and the rest of the command do not include Bullet.
 //
 //   apes bc --env stack --preset quick|paper|smoke --seed S --out DIR [--set key=value ...]
-#include "../trainers/stack.hpp"  // first: the trainers are compiled once, in apes_trainers
+#include "../../precompiled/stack.hpp"  // first: the trainers are compiled once, in apes_precompiled
 #include "bc_impl.hpp"
 #include "stack_cli.hpp"
 

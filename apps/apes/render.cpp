@@ -30,7 +30,7 @@
 #include <string>
 #include <vector>
 
-#include "../trainers/stack.hpp"
+#include "../../precompiled/stack.hpp"
 #include "command.hpp"
 #include "environments.hpp"
 #include "stack_cli.hpp"

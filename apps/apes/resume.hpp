@@ -21,7 +21,7 @@
 #include "apes/io/json_file.hpp"
 #include "command.hpp"
 #include "output.hpp"
-#include "../trainers/state.hpp"
+#include "../../precompiled/state.hpp"
 
 #ifdef _OPENMP
 #include <omp.h>

@@ -3,7 +3,7 @@
 // rest of the command do not include Bullet.
 //
 //   apes transfer --env stack --task blocks-4 --method NAME [--from BCDIR] --preset quick ...
-#include "../trainers/stack.hpp"  // first: the trainers are compiled once, in apes_trainers
+#include "../../precompiled/stack.hpp"  // first: the trainers are compiled once, in apes_precompiled
 #include "stack_cli.hpp"
 #include "transfer_impl.hpp"
 

@@ -410,8 +410,8 @@ class Stage1 {
 // The heavy members are defined out of the class, in the file below, so that they are not
 // inline: an explicit instantiation declaration (apes/paper/corridor.hpp, with
 // APES_PRECOMPILED_TRAINERS) then keeps their code out of every translation unit that uses a
-// trainer the apes_trainers library has compiled once. The destructor is declared for the same
+// trainer the apes_precompiled library has compiled once. The destructor is declared for the same
 // reason (an implicit one is inline). save_state() and load_state() are member templates, which
 // the class's instantiation leaves out: the build instantiates them once for io's checkpoint
-// types (apps/trainers/state.hpp).
+// types (precompiled/state.hpp).
 #include "apes/algo/stage1-inl.hpp"

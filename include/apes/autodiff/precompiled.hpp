@@ -4,7 +4,7 @@
 // scalar S. Under APES_PRECOMPILED_TRAINERS (the build's one switch for code compiled once: see
 // apes/paper/corridor.hpp) every unit sees the list as explicit instantiation declarations for
 // float and double, so that a unit which records a graph calls the ops instead of instantiating
-// and optimising them again; the build's apes_trainers library (apps/trainers/autodiff.cpp) writes
+// and optimising them again; the build's apes_precompiled library (precompiled/autodiff.cpp) writes
 // the definitions from the same list. The ops' code is the same either way. Without the macro (a
 // project that includes the headers only) nothing is declared and the ops are instantiated where
 // they are used. What it saves per unit: docs/performance.md, "Compile time".

@@ -5,8 +5,8 @@
 // spdlog uses for its compiled mode). In a project that includes the headers only, the header
 // includes the `-inl.hpp` and the function is inline. In this project's own build
 // (APES_PRECOMPILED_TRAINERS, the build's one switch for code compiled once: see
-// apes/paper/corridor.hpp) every unit sees the declaration alone, and the build's apes_trainers
-// library compiles the definition once (apps/trainers/io.cpp includes the `-inl.hpp`).
+// apes/paper/corridor.hpp) every unit sees the declaration alone, and the build's apes_precompiled
+// library compiles the definition once (precompiled/io.cpp includes the `-inl.hpp`).
 #pragma once
 
 #ifdef APES_PRECOMPILED_TRAINERS

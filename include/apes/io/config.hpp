@@ -227,8 +227,8 @@ void describe_into(const T& cfg, const std::string& path, auto& rows) {
 // APES_IO_PRECOMPILED_CONFIG(T): in this project's own build (APES_PRECOMPILED_TRAINERS, see
 // apes/paper/corridor.hpp), explicit instantiation declarations of the functions above for a
 // config struct T that many units read and write (Stage1Config, Stage2Config), so that the
-// binder's code for T is compiled once: the apes_trainers library writes the definitions,
-// APES_IO_CONFIG_FUNCTIONS(template, T), in apps/trainers/io.cpp. Nothing in a project that
+// binder's code for T is compiled once: the apes_precompiled library writes the definitions,
+// APES_IO_CONFIG_FUNCTIONS(template, T), in precompiled/io.cpp. Nothing in a project that
 // includes the headers only.
 #define APES_IO_CONFIG_FUNCTIONS(KEYWORD, T)                                           \
   KEYWORD nlohmann::json to_json<T>(const T&);                                         \

@@ -1,6 +1,6 @@
 // The definitions of the JSON file functions that apes/io/json_file.hpp declares. Not for
 // including on its own: json_file.hpp includes it (inline functions) unless the build compiles
-// them once (APES_PRECOMPILED_TRAINERS; then apps/trainers/io.cpp includes it).
+// them once (APES_PRECOMPILED_TRAINERS; then precompiled/io.cpp includes it).
 #pragma once
 
 #include "apes/io/json_file.hpp"

@@ -27,7 +27,7 @@
 // The four file functions at the end (parse_json, read_json, json_text, write_json) are declared
 // here and defined in json_file-inl.hpp (APES_PRECOMPILED_FUNCTION, apes/core/precompiled.hpp): a
 // project that includes the headers only gets them inline, as this header includes
-// json_file-inl.hpp; this project's own build compiles them once (apps/trainers/io.cpp), since
+// json_file-inl.hpp; this project's own build compiles them once (precompiled/io.cpp), since
 // nlohmann's parser and serialiser cost about 3 s of CPU in each unit that compiles them
 // (docs/performance.md, "Compile time").
 

@@ -138,7 +138,7 @@ using Stage1Priors = List<Apes, ApesH20, ApesH10, ApesH1, ApesS, ApesH1KlA, Apes
 /// Every method of the paper (Tables 2 and 3), in the order of Table 2 then Table 3, as an X-macro:
 /// APES_METHODS(X, ...) expands to X(Apes, ...) X(ApesH20, ...) ..., the extra arguments passed on.
 /// methods::All below and the build's lists of precompiled trainers (apes/paper/corridor.hpp,
-/// apps/trainers/stack.hpp) are made from it, so that a method added here is in all of them.
+/// precompiled/stack.hpp) are made from it, so that a method added here is in all of them.
 // clang-format off
 #define APES_METHODS(X, ...)                                                                    \
   X(Apes, __VA_ARGS__) X(ApesH20, __VA_ARGS__) X(ApesH10, __VA_ARGS__) X(ApesH1, __VA_ARGS__)   \

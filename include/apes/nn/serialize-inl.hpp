@@ -1,6 +1,6 @@
 // The definitions of the CBOR functions that apes/nn/serialize.hpp declares. Not for including on
 // its own: serialize.hpp includes it (inline functions) unless the build compiles them once
-// (APES_PRECOMPILED_TRAINERS; then apps/trainers/io.cpp includes it). nlohmann's CBOR reader and
+// (APES_PRECOMPILED_TRAINERS; then precompiled/io.cpp includes it). nlohmann's CBOR reader and
 // writer are the bulk of the code that reading and writing a parameter file compiles.
 #pragma once
 

@@ -278,7 +278,7 @@ requires MutableParameterRange<R> nlohmann::json load_parameters(const std::file
 }  // namespace apes::nn
 
 // The CBOR functions' definitions: inline here in a project that includes the headers only; this
-// project's build compiles them once (APES_PRECOMPILED_TRAINERS, apps/trainers/io.cpp).
+// project's build compiles them once (APES_PRECOMPILED_TRAINERS, precompiled/io.cpp).
 #ifndef APES_PRECOMPILED_TRAINERS
 #include "apes/nn/serialize-inl.hpp"
 #endif

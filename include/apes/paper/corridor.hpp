@@ -1,8 +1,8 @@
 // CorridorMaze as the paper runs it: pi^H's history depth 24 (paper::kCorridorDepth), its
 // policies and trainers by name (CorridorPolicy, CorridorFlatPolicy, CorridorStage1,
-// CorridorTransfer<M>), and the trainers that the build's apes_trainers library compiles once:
+// CorridorTransfer<M>), and the trainers that the build's apes_precompiled library compiles once:
 // stage 1 of methods::Stage1Priors and stage 2 of every method of methods::All. A target linked
-// to apes_trainers is compiled with APES_PRECOMPILED_TRAINERS, and the list below then becomes
+// to apes_precompiled is compiled with APES_PRECOMPILED_TRAINERS, and the list below then becomes
 // explicit instantiation declarations, which make it take these trainers' code from the library
 // instead of compiling it again (docs/performance.md, "Compile time"). Without the macro (a
 // project that includes the headers only) nothing changes: the trainers are instantiated where
@@ -34,7 +34,7 @@ using CorridorTransfer = methods::Transfer<CorridorMaze<>, M, kCorridorDepth>;
 
 // One list serves both sides. Under APES_PRECOMPILED_TRAINERS every unit of the build, the
 // library's own source included, sees it as explicit instantiation declarations; the library's
-// source (apps/trainers/corridor.cpp) then writes the definitions from the same list, which C++
+// source (precompiled/corridor.cpp) then writes the definitions from the same list, which C++
 // allows after a declaration in one unit ([temp.explicit]).
 #define APES_CORRIDOR_STAGE1                                                                       \
   Stage1<CorridorMaze<>, paper::CorridorPolicy, methods::Apes, methods::ApesH20, methods::ApesH10, \
@@ -43,7 +43,7 @@ using CorridorTransfer = methods::Transfer<CorridorMaze<>, M, kCorridorDepth>;
   Stage2<CorridorMaze<>, paper::CorridorPolicy, paper::CorridorFlatPolicy, methods::M>
 // APES_CORRIDOR_TRAINERS(X) applies X to each trainer's type (stage 1, then stage 2 of every
 // method of APES_METHODS): the build's list of their save_state() and load_state() for io's
-// checkpoint types (apps/trainers/state.hpp) uses it too. X receives the type as its one argument.
+// checkpoint types (precompiled/state.hpp) uses it too. X receives the type as its one argument.
 #define APES_CORRIDOR_STAGE2_OF(M, X) X(APES_CORRIDOR_STAGE2(M))
 #define APES_CORRIDOR_TRAINERS(X) X(APES_CORRIDOR_STAGE1) APES_METHODS(APES_CORRIDOR_STAGE2_OF, X)
 // X for the list: the explicit instantiation declaration, or (the library's source) definition.

@@ -1,4 +1,4 @@
-// The source of the build's apes_trainers library: the explicit instantiation definitions of the
+// The source of the build's apes_precompiled library: the explicit instantiation definitions of the
 // trainers that apes/paper/corridor.hpp lists (stage 1 of methods::Stage1Priors and stage 2 of
 // every method on CorridorMaze), and of their save_state() and load_state() for io's checkpoint
 // types (state.hpp). The command, the examples and the tests link the library and see the same

@@ -1,4 +1,4 @@
-// The second source of the build's apes_trainers library: the JSON file functions of
+// The second source of the build's apes_precompiled library: the JSON file functions of
 // apes/io/json_file.hpp (their definitions, json_file-inl.hpp), the CBOR functions of
 // apes/nn/serialize.hpp (serialize-inl.hpp) and the config binder's functions for
 // Stage1Config and Stage2Config, compiled once. Every unit of the build, this one

@@ -1,4 +1,4 @@
-// The third source of the build's apes_trainers library: the autodiff ops of
+// The third source of the build's apes_precompiled library: the autodiff ops of
 // apes/autodiff/precompiled.hpp for float and double, compiled once. Every unit of the build, this
 // one included, sees their explicit instantiation declarations (APES_PRECOMPILED_TRAINERS); this
 // unit then gives the definitions. A unit of its own, so that it compiles beside the trainers

@@ -3,7 +3,7 @@
 // reads its training state with. They are member templates, which an explicit instantiation of
 // the class leaves out; without this list every translation unit that saves or resumes a run
 // compiles them again for each trainer (docs/performance.md, "Compile time"). Every unit linked to
-// apes_trainers sees declarations; the library's source (corridor.cpp) then gives the definitions.
+// apes_precompiled sees declarations; the library's source (corridor.cpp) then gives the definitions.
 #pragma once
 
 #include "apes/io/checkpoint.hpp"

@@ -1,4 +1,4 @@
-// The Stack domain's trainers, compiled once in the build's apes_trainers library: stage 1
+// The Stack domain's trainers, compiled once in the build's apes_precompiled library: stage 1
 // of methods::Stage1Priors and stage 2 of every method of methods::All on stack::Stack, pi^H's
 // history depth paper::kStackDepth, with their save_state() and load_state() for io's checkpoint
 // types. The library and every unit that links it (the command's two Stack trainer sources,
