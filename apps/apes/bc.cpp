@@ -29,12 +29,9 @@ int run_bc_stack(const BcOptions&) { no_stack_domain(); }
 #endif
 
 int run_bc(const BcOptions& o) {
+  const CommandEnvironment* e = find_environment(o.env);
+  if (e == nullptr || !e->stages) no_stages("stage 1", o.env);
   if (o.env == kStackName) return run_bc_stack(o);
-  if (o.env != "corridor")
-    throw UsageError(
-        "stage 1 runs on --env corridor or --env stack (the environments with a source-task set "
-        "and a scripted expert); got '" +
-        o.env + "'");
   return run_bc_on<CorridorMaze<>, paper::kCorridorDepth>(o);
 }
 
@@ -44,7 +41,8 @@ void setup_bc(CLI::App& app, Outcome& outcome) {
   CLI::App* cmd = app.add_subcommand(
       "bc", "Stage 1: behavioural cloning with DAgger, training every prior at once.");
   auto opt = std::make_shared<BcOptions>();
-  cmd->add_option("--env", opt->env, "Environment: corridor or stack")->capture_default_str();
+  cmd->add_option("--env", opt->env, "Environment: " + join(environment_names(true)))
+      ->capture_default_str();
   cmd->add_option("--preset", opt->preset, "Hyperparameter preset: quick, paper or smoke")
       ->capture_default_str();
   cmd->add_option("--seed", opt->seed, "Seed of every random number (overrides the config's)")

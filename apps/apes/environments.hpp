@@ -9,6 +9,7 @@
 
 #include <array>
 #include <nlohmann/json.hpp>
+#include <span>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -19,7 +20,6 @@
 
 namespace apes::cli {
 
-inline constexpr std::array<std::string_view, 3> kEnvironmentNames{"corridor", "pendulum", "stack"};
 inline constexpr std::string_view kStackName = "stack";
 /// The Stack domain's source tasks by name (Stack::task_name; checked in stack_cli.hpp).
 inline constexpr std::array<std::string_view, 6> kStackSourceTaskNames{
@@ -32,6 +32,65 @@ inline constexpr std::array<std::string_view, 1> kStackTransferTaskNames{"blocks
 inline constexpr std::array<std::string_view, 9> kStackSettingNames{
     "expert_noise", "expert_gain", "over_pad_tolerance", "friction",         "finger_force",
     "finger_speed", "substeps",    "substep_dt",         "solver_iterations"};
+inline constexpr auto kCorridorTransferTaskNames = CorridorMaze<>::transfer_task_names();
+
+/// One environment the command serves, the command's single entry for it: its --env name, its
+/// transfer tasks (the first is --task's default), its --env-set keys, and whether stage 1 and
+/// stage 2 run on it (`apes bc`, `transfer`, `run`, `sweep`: a task environment with an expert
+/// and presets in apes/paper/presets.hpp). Its stage entry points are run_bc_on / run_transfer_on
+/// instantiated for it (bc.cpp and transfer.cpp dispatch by this table's order; an environment
+/// that needs a library of its own, as Stack needs Bullet, gets units of its own).
+struct CommandEnvironment {
+  std::string_view name;
+  std::span<const std::string_view> transfer_tasks;
+  std::span<const std::string_view> settings;
+  bool stages = false;
+  bool built = true;  // compiled into this apes (Stack only with APES_CLI_WITH_STACK)
+};
+
+#ifdef APES_CLI_WITH_STACK
+inline constexpr bool kStackBuilt = true;
+#else
+inline constexpr bool kStackBuilt = false;
+#endif
+
+/// Every environment of the command, in the order of its help texts; the first is the default.
+inline constexpr std::array<CommandEnvironment, 3> kEnvironments{{
+    {"corridor", kCorridorTransferTaskNames, {}, true},
+    {"pendulum", {}, {}, false},
+    {kStackName, kStackTransferTaskNames, kStackSettingNames, true, kStackBuilt},
+}};
+
+/// The names of kEnvironments, for messages.
+inline std::vector<std::string_view> environment_names(bool stages_only = false) {
+  std::vector<std::string_view> names;
+  for (const auto& e : kEnvironments)
+    if (e.stages || !stages_only) names.push_back(e.name);
+  return names;
+}
+
+/// The entry of `name`, or nullptr.
+inline const CommandEnvironment* find_environment(std::string_view name) {
+  for (const auto& e : kEnvironments)
+    if (e.name == name) return &e;
+  return nullptr;
+}
+
+/// The usage error for an --env on which the stages do not run ("stage 1" or "stage 2").
+[[noreturn]] inline void no_stages(std::string_view stage, std::string_view env) {
+  std::string valid;
+  for (const auto& e : kEnvironments) {
+    if (!e.stages) continue;
+    std::string tasks;
+    for (std::string_view t : e.transfer_tasks)
+      tasks += (tasks.empty() ? "" : ", ") + std::string(t);
+    valid += std::string(valid.empty() ? "--env " : " or --env ") + std::string(e.name) + " (" +
+             tasks + ")";
+  }
+  throw UsageError(std::string(stage) + " runs on " + valid +
+                   ", the environments with source tasks, a scripted expert and presets; got '" +
+                   std::string(env) + "'");
+}
 
 /// What a subcommand says for --env stack in an apes built without the Stack domain.
 [[noreturn]] inline void no_stack_domain() {
@@ -41,9 +100,8 @@ inline constexpr std::array<std::string_view, 9> kStackSettingNames{
 /// The transfer task of `apes transfer` and `apes run` when --task is not given: the first of
 /// the environment's (corridor: sparse-2, stack: blocks-4); "" for an environment without any.
 inline std::string default_transfer_task(std::string_view env) {
-  if (env == "corridor") return std::string(CorridorMaze<>::transfer_task_names()[0]);
-  if (env == kStackName) return std::string(kStackTransferTaskNames[0]);
-  return "";
+  const CommandEnvironment* e = find_environment(env);
+  return e != nullptr && !e->transfer_tasks.empty() ? std::string(e->transfer_tasks.front()) : "";
 }
 
 /// Pseudo-task of task environments: a uniformly drawn source task each episode (stage 1).
@@ -75,7 +133,7 @@ decltype(auto) with_environment(std::string_view name, F&& f) {
   if (name == kStackName)  // its subcommands dispatch it to their own translation units first
     throw UsageError("environment 'stack' is not served by this subcommand");
   throw UsageError(std::string("unknown environment '") + std::string(name) +
-                   "'; valid environments: " + join(kEnvironmentNames));
+                   "'; valid environments: " + join(environment_names()));
 }
 
 /// Whether --task also accepts each of E's source tasks by its name (E::task_name, e.g.

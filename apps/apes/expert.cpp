@@ -29,7 +29,7 @@ void setup_expert(CLI::App& app, Outcome& outcome) {
   CLI::App* cmd = app.add_subcommand(
       "expert", "Evaluate an environment's scripted expert: return mean and std, success rate.");
   auto opt = std::make_shared<ExpertOptions>();
-  cmd->add_option("--env", opt->env, "Environment: " + join(kEnvironmentNames))
+  cmd->add_option("--env", opt->env, "Environment: " + join(environment_names()))
       ->capture_default_str();
   cmd->add_option("--task", opt->task,
                   "Task. corridor: sparse-2 (default), semi-sparse-4, or source (a uniformly "

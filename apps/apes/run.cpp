@@ -158,7 +158,8 @@ void setup_run(CLI::App& app, Outcome& outcome) {
                                      "Both stages end to end: one stage-1 run, then each method's "
                                      "stage 2, and a table beside the paper's.");
   auto opt = std::make_shared<RunOptions>();
-  cmd->add_option("--env", opt->env, "Environment: corridor or stack")->capture_default_str();
+  cmd->add_option("--env", opt->env, "Environment: " + join(environment_names(true)))
+      ->capture_default_str();
   cmd->add_option("--task", opt->task,
                   "Transfer task. corridor: sparse-2 (default) or semi-sparse-4; stack: blocks-4 "
                   "(default)");

@@ -69,7 +69,8 @@ void setup_transfer(CLI::App& app, Outcome& outcome) {
   CLI::App* cmd = app.add_subcommand(
       "transfer", "Stage 2: transfer RL of one method, reusing a stage-1 run's modules.");
   auto opt = std::make_shared<TransferOptions>();
-  cmd->add_option("--env", opt->env, "Environment: corridor or stack")->capture_default_str();
+  cmd->add_option("--env", opt->env, "Environment: " + join(environment_names(true)))
+      ->capture_default_str();
   cmd->add_option("--task", opt->task,
                   "Transfer task. corridor: sparse-2 (default) or semi-sparse-4; stack: blocks-4 "
                   "(default)");
@@ -138,12 +139,9 @@ bool paper_result(const std::string& method, const std::string& task, double& me
 nlohmann::json run_transfer(const TransferOptions& o) {
   TransferOptions t = o;
   if (t.task.empty()) t.task = default_transfer_task(t.env);
+  const CommandEnvironment* e = find_environment(t.env);
+  if (e == nullptr || !e->stages) no_stages("stage 2", t.env);
   if (t.env == kStackName) return run_transfer_stack(t);
-  if (t.env != "corridor")
-    throw UsageError(
-        "stage 2 runs on --env corridor (transfer tasks sparse-2 and semi-sparse-4) or --env "
-        "stack (blocks-4); got '" +
-        t.env + "'");
   return run_transfer_on<CorridorMaze<>, paper::kCorridorDepth>(t);
 }
 

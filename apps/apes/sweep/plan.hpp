@@ -28,14 +28,12 @@ using io::PlannedRun;
 /// The environments, transfer tasks and methods of this executable.
 inline io::SweepCatalog catalog() {
   io::SweepCatalog c;
-  io::SweepCatalog::Env corridor{"corridor", {}};
-  for (std::string_view t : CorridorMaze<>::transfer_task_names()) corridor.tasks.emplace_back(t);
-  c.envs.push_back(corridor);
-#ifdef APES_CLI_WITH_STACK
-  io::SweepCatalog::Env stack{std::string(kStackName), {}};
-  for (std::string_view t : kStackTransferTaskNames) stack.tasks.emplace_back(t);
-  c.envs.push_back(stack);
-#endif
+  for (const CommandEnvironment& e : kEnvironments) {
+    if (!e.stages || !e.built) continue;
+    io::SweepCatalog::Env env{std::string(e.name), {}};
+    for (std::string_view t : e.transfer_tasks) env.tasks.emplace_back(t);
+    c.envs.push_back(env);
+  }
   for (std::string_view name : methods::names(methods::All{})) {
     bool needs = false, flat = false;
     methods::with_method(methods::All{}, name, [&](auto tag) {
@@ -62,13 +60,13 @@ inline void check_overrides(const io::SweepSpec& spec, const std::vector<Planned
     for (const auto& item : r.env_sets) {
       const std::string what = "groups[" + std::to_string(r.group) + "].env_set";
       const std::string key = item.substr(0, item.find('='));
-      if (r.env != kStackName)
+      const CommandEnvironment* e = find_environment(r.env);
+      if (e == nullptr || e->settings.empty())
         throw InputError(what + ": environment '" + r.env + "' has no settings (" + item + ")",
                          where);
-      if (std::find(kStackSettingNames.begin(), kStackSettingNames.end(), key) ==
-          kStackSettingNames.end())
-        throw InputError(what + ": stack has no setting '" + key +
-                             "'; valid settings: " + join(kStackSettingNames),
+      if (std::find(e->settings.begin(), e->settings.end(), key) == e->settings.end())
+        throw InputError(what + ": " + r.env + " has no setting '" + key +
+                             "'; valid settings: " + join(e->settings),
                          where);
     }
     if (r.stage == PlannedRun::Stage::one) {
