@@ -16,6 +16,7 @@ option(APES_OPENMP "Let Eigen's gemm use both cores through OpenMP in what this 
 option(APES_SANITIZE "Build with -fsanitize=address,undefined (scripts/sanitize.sh)" OFF)
 option(APES_FUZZ "Build the libFuzzer targets of fuzz/ (needs clang; scripts/fuzz.sh)" OFF)
 option(APES_WITH_MPI "Let `apes sweep` spread runs over MPI ranks (needs libopenmpi-dev)" OFF)
+option(APES_PYTHON "Build the Python module apes (python/; needs pybind11-dev and python3-dev)" OFF)
 option(APES_NATIVE "Compile for this machine's CPU (-march=native): fastest, but its numbers are this CPU kind's only" OFF)
 
 # A build of apes itself defaults to Release. Added to another project (add_subdirectory,
@@ -156,6 +157,9 @@ if(APES_BUILD_BENCHMARKS)
 endif()
 if(APES_FUZZ)
   add_subdirectory(fuzz)
+endif()
+if(APES_PYTHON)
+  add_subdirectory(python)
 endif()
 
 # --- install and package config -------------------------------------------------------------

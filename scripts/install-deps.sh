@@ -15,6 +15,8 @@ packages=(build-essential cmake g++ pkg-config libeigen3-dev libbullet-dev catch
 #               (tests/CMakeLists.txt; scripts/test.sh installs it)
 #   --mpi       OpenMPI, for `mpirun -n K apes sweep` (-DAPES_WITH_MPI=ON; scripts/test.sh runs a
 #               sweep on two ranks)
+#   --python    what the Python module needs (-DAPES_PYTHON=ON, python/): pybind11, Debian's
+#               python3-dev and NumPy, and pytest for its tests (scripts/test.sh builds and tests it)
 for flag in "$@"; do
   case "$flag" in
     --plots) packages+=(python3-matplotlib) ;;
@@ -22,7 +24,8 @@ for flag in "$@"; do
     --libtorch) packages+=(libtorch-dev) ;;
     --mpi) packages+=(openmpi-bin libopenmpi-dev) ;;
     --qemu) packages+=(qemu-user) ;;
-    *) echo "install-deps: unknown option '$flag' (known: --plots --fuzz --libtorch --mpi --qemu)" >&2
+    --python) packages+=(pybind11-dev python3-dev python3-numpy python3-pytest) ;;
+    *) echo "install-deps: unknown option '$flag' (known: --plots --fuzz --libtorch --mpi --qemu --python)" >&2
        exit 2 ;;
   esac
 done

@@ -1,0 +1,142 @@
+"""The Python environments (apes._apes) against the C++ ones, their errors, and the vector env.
+
+Run by ctest with PYTHONPATH=<build>/python and APES_PY_REFERENCE=<the C++ reference program>.
+"""
+
+import json
+import os
+import subprocess
+
+import numpy as np
+import pytest
+
+import apes
+
+
+def reference(env, task, seed):
+    out = subprocess.run([os.environ["APES_PY_REFERENCE"], env, task, str(seed)],
+                         check=True, capture_output=True, text=True).stdout
+    return [json.loads(line) for line in out.splitlines()]
+
+
+def python_episode(env, seed):
+    obs, info = env.reset(seed=seed)
+    assert info == {}
+    rows = [{"observation": obs.tolist()}]
+    while True:
+        a = env.expert_action()
+        obs, reward, terminated, truncated, info = env.step(a)
+        rows.append({"action": a.tolist(), "observation": obs.tolist(), "reward": reward,
+                     "terminated": terminated, "truncated": truncated})
+        if terminated or truncated:
+            return rows
+
+
+@pytest.mark.parametrize("env,task,make", [
+    ("corridor", "sparse-2", lambda: apes.CorridorMaze(task="sparse-2")),
+    ("corridor", "semi-sparse-4", lambda: apes.CorridorMaze(task="semi-sparse-4")),
+    ("pendulum", "-", apes.Pendulum),
+])
+@pytest.mark.parametrize("seed", [0, 7])
+def test_a_seeded_expert_episode_is_the_cpp_one_step_by_step(env, task, make, seed):
+    want = reference(env, task, seed)
+    got = python_episode(make(), seed)
+    assert len(got) == len(want)
+    # CorridorMaze does no arithmetic on floats: the same bits. Pendulum integrates in double;
+    # GCC contracts its multiply-adds per translation unit, so the module and the reference
+    # program may differ in the last bits (docs/python.md): equal to 1e-5.
+    same = np.array_equal if env == "corridor" else (
+        lambda a, b: np.allclose(a, b, rtol=1e-5, atol=1e-5))
+    for t, (g, w) in enumerate(zip(got, want)):
+        # The reference prints float32 values with 9 significant digits: exact round trips.
+        assert same(np.float32(g["observation"]), np.float32(w["observation"])), t
+        if t:
+            assert same(np.float32(g["action"]), np.float32(w["action"])), t
+            assert same(np.float32(g["reward"]), np.float32(w["reward"])), t
+            assert (g["terminated"], g["truncated"]) == (w["terminated"], w["truncated"]), t
+
+
+def test_observations_and_actions_are_float32_arrays_of_the_spaces_shapes():
+    env = apes.CorridorMaze()
+    obs, _ = env.reset(seed=1)
+    assert obs.dtype == np.float32 and obs.shape == apes.CorridorMaze.observation_space.shape
+    a = env.expert_action()
+    assert a.dtype == np.float32 and apes.CorridorMaze.action_space.contains(a)
+    assert apes.CorridorMaze.action_space.shape == (1,)
+    assert list(apes.CorridorMaze.action_space.low) == [0.0]
+    assert list(apes.CorridorMaze.action_space.high) == [1.0]
+    assert apes.Pendulum.observation_space.shape == (3,)
+    assert list(apes.Pendulum.action_space.low) == [-1.0]
+    assert env.horizon == 30  # sparse-2: 5 corridor lengths of 6
+    assert apes.CORRIDOR_TRANSFER_TASKS == ["sparse-2", "semi-sparse-4"]
+
+
+def test_an_episode_without_a_seed_continues_the_stream():
+    env = apes.Pendulum()
+    first, _ = env.reset(seed=3)
+    second, _ = env.reset()
+    again, _ = env.reset(seed=3)
+    assert np.array_equal(first, again) and not np.array_equal(first, second)
+
+
+def test_bad_input_raises_value_error_naming_the_problem():
+    with pytest.raises(ValueError, match="unknown task 'sparse-3'.*valid tasks: sparse-2, semi-sparse-4"):
+        apes.CorridorMaze(task="sparse-3")
+    env = apes.CorridorMaze()
+    with pytest.raises(ValueError, match="before reset"):
+        env.step(np.array([0.5], np.float32))
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="outside the action box"):
+        env.step(np.array([1.5], np.float32))
+    with pytest.raises(ValueError, match="the action has 2 values"):
+        env.step(np.array([0.5, 0.5], np.float32))
+    with pytest.raises(ValueError, match="NaN|outside"):
+        env.step(np.array([np.nan], np.float32))
+    # A refused action changes nothing: the episode goes on from where it was.
+    while True:
+        _, _, terminated, truncated, _ = env.step(np.array([0.0], np.float32))
+        if terminated or truncated:
+            break
+    with pytest.raises(ValueError, match="after the episode ended"):
+        env.step(np.array([0.0], np.float32))
+
+
+def test_the_vector_env_steps_as_n_single_envs_and_resets_at_the_end():
+    n = 6
+    rng = np.random.default_rng(0)
+    venv = apes.VectorCorridorMaze(n, task="sparse-2", seed=5)
+    singles = [apes.CorridorMaze(task="sparse-2") for _ in range(n)]
+    obs, _ = venv.reset()
+    for i, e in enumerate(singles):
+        o, _ = e.reset(seed=i)
+        assert np.array_equal(obs[i], o)
+    ends = 0
+    for _ in range(70):  # more than two sparse-2 episodes (30 steps at most)
+        actions = rng.uniform(0, 1, size=(n, 1)).astype(np.float32)
+        obs, reward, terminated, truncated, info = venv.step(actions)
+        assert obs.shape == (n, 5) and reward.shape == (n,) and terminated.dtype == bool
+        for i, e in enumerate(singles):
+            o, r, te, tr, _ = e.step(actions[i])
+            assert np.array_equal(info["final_observation"][i], o)
+            assert reward[i] == np.float32(r) and terminated[i] == te and truncated[i] == tr
+            if te or tr:
+                ends += 1
+                o, _ = e.reset()
+            assert np.array_equal(obs[i], o)
+    assert ends >= 2 * n
+    with pytest.raises(ValueError, match=r"shape \(6, 1\)"):
+        venv.step(np.zeros((5, 1), np.float32))
+    with pytest.raises(ValueError, match="needs at least one environment"):
+        apes.VectorCorridorMaze(0)
+
+
+def test_the_vector_experts_solve_sparse_2():
+    venv = apes.VectorCorridorMaze(8, task="sparse-2", seed=1)
+    venv.reset()
+    total, solved = np.zeros(8), np.zeros(8)
+    for _ in range(100):
+        _, reward, terminated, _, _ = venv.step(venv.expert_actions())
+        total += reward
+        solved += terminated
+    # Every episode of the expert ends solved (terminated) with the sparse reward 1.
+    assert np.all(solved >= 2) and np.array_equal(total, solved)
