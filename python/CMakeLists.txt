@@ -25,7 +25,7 @@ if(APES_BUILD_TESTS)
   add_executable(apes_py_reference tests/reference_episode.cpp)
   target_link_libraries(apes_py_reference PRIVATE apes::apes apes_build_flags)
   set_target_properties(apes_py_reference PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python)
-  set(apes_py_test "python: the environments against C++, the vector environment, training through the command, runs as arrays (pytest)")
+  set(apes_py_test "python: the environments against C++, the vector environment, training through the command, runs and policies (pytest)")
   add_test(NAME ${apes_py_test}
            COMMAND ${Python3_EXECUTABLE} -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/tests)
   set_tests_properties(${apes_py_test} PROPERTIES ENVIRONMENT

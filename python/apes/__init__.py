@@ -29,11 +29,13 @@ from typing import Callable, Dict, Optional, Tuple
 import numpy as np
 
 from . import _apes
-from ._apes import CORRIDOR_TRANSFER_TASKS, CorridorMaze, Error, Pendulum, VectorCorridorMaze
+from ._apes import (CORRIDOR_TRANSFER_TASKS, CorridorMaze, Error, Pendulum, Policy,
+                    VectorCorridorMaze)
 
 __version__ = _apes.__version__
 __all__ = ["Box", "CorridorMaze", "Pendulum", "VectorCorridorMaze", "CORRIDOR_TRANSFER_TASKS",
-           "Error", "Run", "load_run", "bc", "transfer", "run", "Progress", "command"]
+           "Error", "Run", "load_run", "bc", "transfer", "run", "Progress", "command", "Policy",
+           "load_policy"]
 
 
 @dataclass(frozen=True)
@@ -312,6 +314,18 @@ def run(env="corridor", task=None, methods=("apes",), preset="quick", seed=0, ou
         if os.path.isfile(os.path.join(folder, "config.json")):
             runs[name] = load_run(folder)
     return runs
+
+
+def load_policy(path, from_=None) -> Policy:
+    """The trained policy of a finished stage-2 run on CorridorMaze (its checkpoint/), acting as
+    the trainer acts: `policy.act(observations, actions, deterministic=False, seed=0)` gives the
+    action after an observation history of shape (t + 1, 5) and the t actions taken; and
+    `policy.evaluate()` repeats the run's final evaluation, (mean return, returns). A method
+    that reuses stage 1's pi^L reads it from the stage-1 run that run.json names, or from
+    `from_` if it has moved."""
+    if isinstance(from_, Run):
+        from_ = from_.path
+    return Policy(os.fspath(path), "" if from_ is None else os.fspath(from_))
 
 
 try:  # optional: register with Gymnasium when it is there

@@ -25,8 +25,14 @@
 #include "apes/core/rng.hpp"
 #include "apes/core/types.hpp"
 #include "apes/core/version.hpp"
+#include "apes/data/episode.hpp"
 #include "apes/env/corridor_maze.hpp"
 #include "apes/env/pendulum.hpp"
+#include "apes/io/json_file.hpp"
+#include "apes/methods/registry.hpp"
+#include "apes/nn/serialize.hpp"
+#include "apes/paper/corridor.hpp"
+#include "apes/policy.hpp"
 
 namespace py = pybind11;
 
@@ -225,6 +231,190 @@ Corridor corridor(const std::string& task) {
                         Corridor::task_name(Corridor::source_tasks()[0]) + ", ...)");
 }
 
+/// A trained stage-2 policy of a CorridorMaze run, loaded from its checkpoint (pi_h.params, and
+/// pi_l.params or pi.params; a reused pi^L from the stage-1 run the run names), acting from an
+/// observation history as the trainer acts (Stage2::action: z ~ pi^H or its mode, then pi^L's
+/// sample or mean).
+class PyPolicy {
+ public:
+  using Pol = apes::paper::CorridorPolicy;
+  using FlatPol = apes::paper::CorridorFlatPolicy;
+  using Hier = apes::HierarchicalPolicy<Pol, Corridor, Real>;
+  using FlatPi = apes::FlatNet<FlatPol, Corridor, Real>;
+  using HighIgf = typename Pol::high::igf;
+  using LowIgf = typename Pol::low::igf;
+
+  PyPolicy(const std::string& run_dir, const std::string& from_dir) : dir_(run_dir) {
+    namespace fs = std::filesystem;
+    const auto read = [](const fs::path& p) {
+      if (!fs::exists(p)) throw py::value_error(p.string() + " is missing: not a stage-2 run");
+      return apes::io::read_json(p);
+    };
+    run_ = read(dir_ / "run.json");
+    config_ = read(dir_ / "config.json");
+    if (run_.value("env", "") != "corridor")
+      throw py::value_error(
+          "load_policy: only CorridorMaze runs are bound yet (this run's env is '" +
+          run_.value("env", std::string("?")) + "')");
+    method_ = run_.value("method", "");
+    task_ = config_.at("task").get<std::string>();
+    seed_ = config_.at("seed").get<std::uint64_t>();
+    deterministic_ = config_.value("eval_deterministic", false);
+    eval_episodes_ = config_.value("eval_episodes", std::int64_t(100));
+    bool known = false, reuses = false, flat = false;
+    apes::methods::with_method(apes::methods::All{}, method_, [&](auto tag) {
+      using M = typename decltype(tag)::type;
+      known = true;
+      reuses = M::reuses_low_level;
+      flat = M::flat_policy;
+    });
+    (void)known;
+    flat_ = flat;
+    const fs::path ck = dir_ / "checkpoint";
+    if (!fs::is_directory(ck))
+      throw py::value_error(ck.string() + " is missing: the run has not finished");
+    const auto sizes = [](const nlohmann::json& c, const char* key) {
+      std::vector<apes::Index> v;
+      for (const auto& x : c.at(key)) v.push_back(x.get<apes::Index>());
+      return v;
+    };
+    const auto module = [&](const nlohmann::json& c, const char* key, bool low) {
+      apes::ModuleConfig m;
+      m.hidden = sizes(c, key);
+      m.tanh = low ? apes::Tanh{c.at("low_log_std_min").get<double>(),
+                                c.at("low_log_std_max").get<double>()}
+                   : apes::Tanh{-20, 2};
+      return m;
+    };
+    apes::Rng init(0);
+    if (flat_) {
+      flat_pi_ = FlatPi(module(config_, "low_hidden", true), init, "pi");
+      apes::nn::load_parameters(ck / "pi.params", flat_pi_.all_parameters());
+      return;
+    }
+    const bool pretrained = config_.value("pretrained_high_level", false);
+    nlohmann::json stage1;
+    fs::path from = from_dir.empty() ? fs::path(run_.value("from", "")) : fs::path(from_dir);
+    if (reuses || pretrained) stage1 = read(from / "config.json");
+    const apes::ModuleConfig high =
+        pretrained ? module(stage1, "high_hidden", false) : module(config_, "high_hidden", false);
+    const apes::ModuleConfig low =
+        reuses ? module(stage1, "low_hidden", true) : module(config_, "low_hidden", true);
+    pi_ = Hier(high, low, init, "pi");
+    apes::nn::load_parameters(ck / "pi_h.params", pi_.high().all_parameters());
+    apes::nn::load_parameters((reuses ? from / "checkpoint" : ck) / "pi_l.params",
+                              pi_.low().all_parameters());
+  }
+
+  /// The action after `observations` (t + 1 rows) and `actions` (t rows) of an episode of the
+  /// run's task.
+  Array act(const Array& observations, const Array& actions, bool deterministic,
+            std::uint64_t seed) {
+    apes::data::Episode<Corridor> ep;
+    fill(ep, observations, actions);
+    apes::Rng rng(seed, 0);
+    return to_action(act_on(ep, deterministic, rng));
+  }
+
+  /// The run's final evaluation again: `episodes` episodes of its task from Rng(seed, 30), as
+  /// Stage2::result() evaluates (its eval_deterministic); the mean return and each episode's.
+  py::tuple evaluate(std::optional<std::int64_t> episodes) {
+    const std::int64_t n = episodes.value_or(eval_episodes_);
+    apes::Rng rng(seed_, 30);
+    std::vector<double> returns;
+    {
+      py::gil_scoped_release release;
+      for (std::int64_t e = 0; e < n; ++e) {
+        Corridor env(Corridor::transfer_task(task_));
+        apes::data::Episode<Corridor> ep;
+        ep.observations.push_back(env.reset(rng));
+        ep.task = apes::task_features(env);
+        double ret = 0;
+        for (std::size_t t = 0; t < env.horizon(); ++t) {
+          const auto a = act_on(ep, deterministic_, rng);
+          const auto s = env.step(a);
+          ep.actions.push_back(a);
+          ep.observations.push_back(s.observation);
+          ret += static_cast<double>(s.reward);
+          if (s.done()) break;
+        }
+        returns.push_back(ret);
+      }
+    }
+    double mean = 0;
+    for (double r : returns) mean += r;
+    return py::make_tuple(returns.empty() ? 0.0 : mean / double(returns.size()), returns);
+  }
+
+  std::string method() const { return method_; }
+  std::string task() const { return task_; }
+
+ private:
+  void fill(apes::data::Episode<Corridor>& ep, const Array& obs, const Array& act) const {
+    const auto d = static_cast<py::ssize_t>(Corridor::action_dim);
+    const auto o = static_cast<py::ssize_t>(Corridor::obs_dim);
+    if (obs.ndim() != 2 || obs.shape(1) != o || obs.shape(0) < 1)
+      throw py::value_error("observations must have shape (t + 1, " + std::to_string(o) + ")");
+    if (act.ndim() != 2 || act.shape(1) != d || act.shape(0) != obs.shape(0) - 1)
+      throw py::value_error("actions must have shape (t, " + std::to_string(d) +
+                            "): one fewer row than the observations");
+    for (py::ssize_t i = 0; i < obs.shape(0); ++i) {
+      typename Corridor::Observation x{};
+      for (py::ssize_t j = 0; j < o; ++j) x[std::size_t(j)] = obs.at(i, j);
+      ep.observations.push_back(x);
+    }
+    for (py::ssize_t i = 0; i < act.shape(0); ++i) {
+      typename Corridor::Action a{};
+      for (py::ssize_t j = 0; j < d; ++j) a[std::size_t(j)] = act.at(i, j);
+      ep.actions.push_back(a);
+    }
+    Corridor env(Corridor::transfer_task(task_));
+    ep.task = apes::task_features(env);
+  }
+
+  typename Corridor::Action act_on(const apes::data::Episode<Corridor>& ep, bool deterministic,
+                                   apes::Rng& rng) {
+    const std::size_t t = ep.actions.size();
+    write<HighIgf>(ep, t, xh_);
+    std::array<Real, Corridor::action_dim> u{};
+    if (flat_) {
+      const auto& heads = flat_pi_.forward(xh_, flat_ws_);
+      apes::sample_component(flat_pi_.distribution(), heads, 0, 0, deterministic, rng,
+                             std::span<Real>(u));
+    } else {
+      write<LowIgf>(ep, t, xl_);
+      pi_.act(xh_, xl_, deterministic, rng, ws_, std::span<Real>(u));
+    }
+    return apes::ActionMap<Corridor>::to_env(std::span<const Real>(u));
+  }
+
+  template <class I>
+  static void write(const apes::data::Episode<Corridor>& ep, std::size_t t, apes::MatrixR& x) {
+    constexpr auto n = apes::igf::input_size_v<I, Corridor>;
+    x.resize(1, static_cast<apes::Index>(n));
+    apes::igf::Input<I, Corridor>::write(t, ep.observations, ep.actions, ep.task,
+                                         std::span<Real>(x.data(), n));
+  }
+
+  static Array to_action(const typename Corridor::Action& a) {
+    Array out(static_cast<py::ssize_t>(Corridor::action_dim));
+    std::copy(a.begin(), a.end(), out.mutable_data());
+    return out;
+  }
+
+  std::filesystem::path dir_;
+  nlohmann::json run_, config_;
+  std::string method_, task_;
+  std::uint64_t seed_ = 0;
+  bool deterministic_ = false, flat_ = false;
+  std::int64_t eval_episodes_ = 100;
+  Hier pi_;
+  FlatPi flat_pi_;
+  typename Hier::Workspace ws_;
+  typename FlatPi::Workspace flat_ws_;
+  apes::MatrixR xh_, xl_;
+};
+
 template <class E, class Cls>
 void common(Cls& c) {
   c.def("reset", &PyEnv<E>::reset, py::kw_only(), py::arg("seed") = py::none(),
@@ -278,4 +468,15 @@ PYBIND11_MODULE(_apes, m) {
       .def("step", &PyVectorEnv<Corridor>::step, py::arg("actions"))
       .def("expert_actions", &PyVectorEnv<Corridor>::expert_actions)
       .def_property_readonly("num_envs", &PyVectorEnv<Corridor>::size);
+
+  py::class_<PyPolicy>(m, "Policy", "A trained stage-2 policy of a CorridorMaze run.")
+      .def(py::init<const std::string&, const std::string&>(), py::arg("run_dir"),
+           py::arg("from_dir") = "")
+      .def("act", &PyPolicy::act, py::arg("observations"), py::arg("actions"), py::kw_only(),
+           py::arg("deterministic") = false, py::arg("seed") = 0,
+           "The action after an observation history (t + 1, 5) and the actions taken (t, 1).")
+      .def("evaluate", &PyPolicy::evaluate, py::arg("episodes") = py::none(),
+           "The run's final evaluation again: (mean return, returns).")
+      .def_property_readonly("method", &PyPolicy::method)
+      .def_property_readonly("task", &PyPolicy::task);
 }
