@@ -175,9 +175,10 @@ int report(Hier& pi, apes::algo::DoubleCritic<Real>& critic, const PriorLogits& 
   }
   std::printf("\n%s on %s, %d episodes: return %.2f +- %.2f\n\n", std::string(method).c_str(),
               task.c_str(), episodes, stats.mean(), stats.stddev());
-  std::printf("hallway decisions by corridors done (columns: corridor 0..%zu, then 'none'; return:\n"
-              "the discounted return after entering it, to the episode's end, gamma %.3g)\n",
-              C - 1, gamma);
+  std::printf(
+      "hallway decisions by corridors done (columns: corridor 0..%zu, then 'none'; return:\n"
+      "the discounted return after entering it, to the episode's end, gamma %.3g)\n",
+      C - 1, gamma);
   for (std::size_t done = 0; done < by_done.size(); ++done) {
     const Decisions& d = by_done[done];
     if (d.count == 0) continue;
@@ -206,21 +207,13 @@ int report(Hier& pi, apes::algo::DoubleCritic<Real>& critic, const PriorLogits& 
   return 0;
 }
 
-template <class M>
-int inspect(const fs::path& run, const apes::Stage2Config& cfg, const std::string& task,
-            const apes::Stage1Modules& stage1, int episodes, std::uint64_t seed) {
-  paper::CorridorTransfer<M> t(cfg, E::transfer_task(task), &stage1);
-  static_assert(std::is_same_v<typename paper::CorridorTransfer<M>::Hier, Hier>);
-  auto& pi = t.policy();
-  apes::nn::load_parameters(run / "checkpoint" / "pi_h.params", pi.high().all_parameters());
-  apes::nn::ParameterList<Real> q;  // the order Stage2::save_checkpoint writes
-  for (std::size_t i = 0; i < 2; ++i) {
-    for (auto* p : t.critic().online(i).parameters()) q.push_back(p);
-    for (auto* p : t.critic().target(i).parameters()) q.push_back(p);
-  }
-  apes::nn::load_parameters(run / "checkpoint" / "critic.params", q);
+/// Trainer T restored from the run's checkpoint (its pi^H and critics over stage 1's pi^L).
+template <class T>
+int inspect(T& t, const std::string& method, const std::string& task, double gamma, int episodes,
+            std::uint64_t seed) {
+  static_assert(std::is_same_v<typename T::Hier, Hier>);
   PriorLogits prior_logits;  // empty: no prior
-  if constexpr (paper::CorridorTransfer<M>::has_prior) {
+  if constexpr (T::has_prior) {
     auto& prior = t.prior();
     using P = std::remove_reference_t<decltype(prior)>;
     using PriorIgf = typename P::HighIgf;
@@ -235,7 +228,7 @@ int inspect(const fs::path& run, const apes::Stage2Config& cfg, const std::strin
       logits = prior.high().forward(x, *ws);
     };
   }
-  return report(pi, t.critic(), prior_logits, t.horizon(), cfg.gamma, M::name, task, episodes,
+  return report(t.policy(), t.critic(), prior_logits, t.horizon(), gamma, method, task, episodes,
                 seed);
 }
 
@@ -251,19 +244,16 @@ int main(int argc, char** argv) {
   const std::uint64_t seed = argc > 3 ? std::strtoull(argv[3], nullptr, 10) : 0;
   try {
     apes::check(episodes > 0, "EPISODES must be positive");
-    const nlohmann::json info = apes::io::read_json(run / "run.json");
-    const std::string method = info.at("method").get<std::string>();
-    const std::string task = info.at("task").get<std::string>();
-    const fs::path from = info.at("from").get<std::string>();
-    apes::Stage2Config cfg(apes::paper::stage2_preset("smoke", task));
-    apes::io::load_config(run / "config.json", cfg);
-    apes::Stage1Config bc;
-    apes::io::load_config(from / "config.json", bc);
-    const auto stage1 = apes::Stage1Modules::of(bc, from / "checkpoint");
+    // The run's trainer restored from its checkpoint (methods/trained.hpp): the methods that
+    // reuse stage 1's pi^L only.
+    const auto r = apes::methods::Stage2RunOf<SharedLowLevel>::read(run, "corridor");
     int rc = 2;
-    apes::methods::with_method(SharedLowLevel{}, method, [&](auto tag) {
-      rc = inspect<typename decltype(tag)::type>(run, cfg, task, stage1, episodes, seed);
-    });
+    r.with_trainer<E, paper::kCorridorDepth>(
+        "corridor", [&](auto type, const apes::Stage1Modules* modules) {
+          typename decltype(type)::type t(r.config, E::transfer_task(r.config.task), modules);
+          t.load_checkpoint(run / "checkpoint");
+          rc = inspect(t, r.method, r.config.task, r.config.gamma, episodes, seed);
+        });
     return rc;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "inspect_corridor: %s\n", e.what());

@@ -27,8 +27,8 @@ inline constexpr std::array<std::string_view, 6> kStackSourceTaskNames{
 
 /// The Stack domain's transfer tasks by name (Stack::transfer_task_names; checked likewise).
 inline constexpr std::array<std::string_view, 1> kStackTransferTaskNames{"blocks-4"};
-/// The Stack domain's --env-set keys (EnvironmentSettings<stack::Stack>::kKeys, stack_cli.hpp,
-/// which checks that the two agree), for `apes sweep`'s check of a spec's env_set.
+/// The Stack domain's --env-set keys (stack::kSettings, apes/stack/settings.hpp; stack_cli.hpp's
+/// check_stack_task_names checks that the two agree), for `apes sweep`'s check of a spec's env_set.
 inline constexpr std::array<std::string_view, 9> kStackSettingNames{
     "expert_noise", "expert_gain", "over_pad_tolerance", "friction",         "finger_force",
     "finger_speed", "substeps",    "substep_dt",         "solver_iterations"};
@@ -61,6 +61,17 @@ inline constexpr std::array<CommandEnvironment, 3> kEnvironments{{
     {kStackName, kStackTransferTaskNames, kStackSettingNames, true, kStackBuilt},
 }};
 
+/// The names in `names`, comma-separated (for messages).
+template <class Range>
+std::string join(const Range& names) {
+  std::string s;
+  for (const auto& n : names) {
+    if (!s.empty()) s += ", ";
+    s += std::string_view(n);
+  }
+  return s;
+}
+
 /// The names of kEnvironments, for messages.
 inline std::vector<std::string_view> environment_names(bool stages_only = false) {
   std::vector<std::string_view> names;
@@ -81,11 +92,8 @@ inline const CommandEnvironment* find_environment(std::string_view name) {
   std::string valid;
   for (const auto& e : kEnvironments) {
     if (!e.stages) continue;
-    std::string tasks;
-    for (std::string_view t : e.transfer_tasks)
-      tasks += (tasks.empty() ? "" : ", ") + std::string(t);
     valid += std::string(valid.empty() ? "--env " : " or --env ") + std::string(e.name) + " (" +
-             tasks + ")";
+             join(e.transfer_tasks) + ")";
   }
   throw UsageError(std::string(stage) + " runs on " + valid +
                    ", the environments with source tasks, a scripted expert and presets; got '" +
@@ -108,16 +116,6 @@ inline std::string default_transfer_task(std::string_view env) {
 inline constexpr std::string_view kSourceTask = "source";
 /// The only task of a task-free environment.
 inline constexpr std::string_view kNoTask = "none";
-
-template <class Range>
-std::string join(const Range& names) {
-  std::string s;
-  for (const auto& n : names) {
-    if (!s.empty()) s += ", ";
-    s += std::string_view(n);
-  }
-  return s;
-}
 
 /// Calls f(env) with a fresh environment of the named kind; a usage error lists the names.
 template <class F>

@@ -411,7 +411,7 @@ std::vector<std::string> recorded_env_sets(const nlohmann::json& run) {
   std::vector<std::string> sets;
   if (!run.contains("env_settings")) return sets;
   const nlohmann::json& e = run.at("env_settings");
-  for (const auto& k : EnvironmentSettings<Stack>::kKeys)
+  for (const auto& k : stack::kSettings)
     if (e.contains(std::string(k.name)))
       sets.push_back(std::string(k.name) + "=" + e.at(std::string(k.name)).dump());
   return sets;
@@ -422,20 +422,18 @@ std::vector<std::string> recorded_env_sets(const nlohmann::json& run) {
 /// actions or (the run's eval_deterministic) argmax z and mean actions.
 int render_policy(const RenderOptions& o) {
   const std::filesystem::path run_dir(o.policy);
-  nlohmann::json run;
-  Stage2Config cfg;
+  methods::Stage2Run run;
   try {
-    run = io::read_json(run_dir / "run.json");
-    io::load_config(run_dir / "config.json", cfg);
+    run = methods::Stage2Run::read(run_dir, kStackName, o.from);
   } catch (const Error& e) {
-    throw UsageError(std::string("--policy: not a stage-2 run: ") + e.what());
+    throw UsageError(std::string("--policy: not a stage-2 run of stack: ") + e.what());
   }
-  if (run.value("env", "") != kStackName)
-    throw UsageError("--policy: the run was made on environment " + run.value("env", "?") +
-                     ", not stack (" + (run_dir / "run.json").string() + ")");
+  const Stage2Config& cfg = run.config;
   if (!o.task.empty() && o.task != cfg.task)
     throw UsageError("--policy draws the run's own task " + cfg.task + "; leave out --task " +
                      o.task);
+  if (!run.needs_stage1 && !o.from.empty())
+    throw UsageError("--from: method " + run.method + " reuses no stage-1 modules; leave it out");
   if (!std::filesystem::is_directory(run_dir / kStateFolder))
     throw UsageError("--policy: the run has no training state (" +
                      (run_dir / kStateFolder).string() +
@@ -443,33 +441,15 @@ int render_policy(const RenderOptions& o) {
   // Nobody writes the run (or its stage-1 run) while its files are read.
   const FolderLock lock = FolderLock::shared(
       run_dir, kRunLockFile, "--policy: an apes process is writing this run; wait for it to end");
-  const Stack environment = EnvironmentSettings<Stack>::make(recorded_env_sets(run), o.env);
-  const std::string method = run.value("method", "");
-  bool known = false;
-  methods::with_method(methods::All{}, method, [&](auto tag) {
-    using M = typename decltype(tag)::type;
-    known = true;
-    const bool needs_stage1 = methods::needs_stage1_v<M> || cfg.pretrained_high_level;
-    Stage1Modules modules;
-    FolderLock from_lock;
-    if (!needs_stage1 && !o.from.empty())
-      throw UsageError("--from: method " + method + " reuses no stage-1 modules; leave it out");
-    if (needs_stage1) {
-      const std::string from = o.from.empty() ? run.value("from", "") : o.from;
-      if (!std::filesystem::is_directory(std::filesystem::path(from) / "checkpoint"))
-        throw UsageError("--policy: the run's stage-1 run " + from +
-                         " is not there; give where it is now with --from BCDIR");
-      from_lock = FolderLock::shared(from, kRunLockFile,
-                                     "--policy: an apes process is writing the run's stage-1 "
-                                     "run; wait for it to end");
-      modules = transfer_detail::stage1_modules(from, o.env);
-      // The modules the run was trained with, wherever they are now.
-      if (transfer_detail::stage1_fingerprint(from) != run.value("from_checkpoint", ""))
-        throw UsageError("--policy: the stage-1 checkpoint in " + from +
-                         " is not the one the run was trained from (run.json's from_checkpoint)");
-    }
-    methods::Transfer<Stack, M, paper::kStackDepth> trainer(
-        cfg, Stack::transfer_task(cfg.task), needs_stage1 ? &modules : nullptr, environment);
+  FolderLock from_lock;
+  if (run.needs_stage1 && std::filesystem::is_directory(run.from))
+    from_lock = FolderLock::shared(run.from, kRunLockFile,
+                                   "--policy: an apes process is writing the run's stage-1 run; "
+                                   "wait for it to end");
+  const Stack environment = EnvironmentSettings<Stack>::make(recorded_env_sets(run.info), o.env);
+  const auto draw = [&](auto type, const Stage1Modules* modules) {
+    typename decltype(type)::type trainer(cfg, Stack::transfer_task(cfg.task), modules,
+                                          environment);
     try {
       trainer.load_state(open_state(run_dir, transfer_detail::state_kind(o.env)));
     } catch (const std::exception& e) {
@@ -480,7 +460,7 @@ int render_policy(const RenderOptions& o) {
     Stack env = trainer.begin_episode(ep, rng);
     nlohmann::json about = {{"policy",
                              {{"run", o.policy},
-                              {"method", method},
+                              {"method", run.method},
                               {"env_steps", trainer.env_steps()},
                               {"deterministic", cfg.eval_deterministic}}}};
     draw_episode(
@@ -490,8 +470,15 @@ int render_policy(const RenderOptions& o) {
           ep.observations.push_back(s.observation);
         },
         false);
-  });
-  if (!known) throw UsageError("--policy: the run names an unknown method '" + method + "'");
+  };
+  try {
+    run.with_trainer<Stack, paper::kStackDepth>(kStackName, draw);
+  } catch (const UsageError&) {
+    throw;
+  } catch (const Error& e) {
+    throw UsageError(std::string("--policy: ") + e.what() +
+                     (run.needs_stage1 && o.from.empty() ? " (--from BCDIR)" : ""));
+  }
   return 0;
 }
 

@@ -81,49 +81,16 @@ inline Stage2Config make_config(const TransferOptions& o, bool with_prior) {
   return cfg;
 }
 
-/// The stage-1 run's modules: its checkpoint and the sizes its config.json gives. The run must
-/// have been made on `env` (its result.json says).
+/// The stage-1 run's modules (methods::stage1_modules), its problems as usage errors of --from.
 inline Stage1Modules stage1_modules(const std::filesystem::path& dir, const std::string& env) {
-  if (!std::filesystem::is_directory(dir))
-    throw UsageError("--from " + dir.string() + ": no such stage-1 run directory");
-  for (const char* f : {"config.json", "result.json", "checkpoint/pi_l.params"})
-    if (!std::filesystem::exists(dir / f))
-      throw UsageError("--from " + dir.string() + " is not a finished stage-1 run: " + f +
-                       " is missing (run apes bc first)");
-  Stage1Config c;
   try {
-    io::load_config(dir / "config.json", c);
-    const nlohmann::json r = io::read_json(dir / "result.json");
-    if (!r.contains("env") || r["env"] != env)
-      throw Error("the stage-1 run was made on environment " +
-                      (r.contains("env") ? r["env"].dump() : std::string("(unknown)")) + ", not " +
-                      env,
-                  (dir / "result.json").string());
+    return methods::stage1_modules(dir, env);
   } catch (const Error& e) {
-    throw UsageError(e.what());
+    throw UsageError(std::string("--from ") + e.what());
   }
-  return Stage1Modules::of(c, dir / "checkpoint");
 }
 
-/// The fingerprint of a stage-1 run's modules: FNV-1a over the names and bytes of every file in
-/// DIR/checkpoint/, in name order. A stage-2 run records it (run.json, result.json), so that
-/// --resume refuses to continue, or to call finished, a run trained from other modules (the
-/// stage-1 run was made again, on another CPU or by another version).
-inline std::string stage1_fingerprint(const std::filesystem::path& dir) {
-  std::vector<std::filesystem::path> files;
-  for (const auto& e : std::filesystem::directory_iterator(dir / "checkpoint"))
-    if (e.is_regular_file()) files.push_back(e.path());
-  std::sort(files.begin(), files.end());
-  std::uint64_t h = kFnv1a64Offset;
-  for (const auto& f : files) {
-    const std::string name = f.filename().string();
-    h = fnv1a64({reinterpret_cast<const std::uint8_t*>(name.data()), name.size() + 1}, h);
-    h = fnv1a64(read_file_bytes(f), h);
-  }
-  char text[32];
-  std::snprintf(text, sizeof text, "fnv1a64:%016llx", static_cast<unsigned long long>(h));
-  return text;
-}
+using methods::stage1_fingerprint;
 
 /// --resume of a stage-2 run: its run.json must be this command's. --from is compared as a folder
 /// (DIR/, ./DIR and an absolute path to DIR are the same run), its modules by the fingerprint. A

@@ -2,3 +2,4 @@
 #pragma once
 #include "apes/methods/priors.hpp"
 #include "apes/methods/registry.hpp"
+#include "apes/methods/trained.hpp"

@@ -3,4 +3,5 @@
 
 #include "apes/stack/panda.hpp"
 #include "apes/stack/scene.hpp"
+#include "apes/stack/settings.hpp"
 #include "apes/stack/stack_env.hpp"

@@ -9,9 +9,12 @@
     obs, info = venv.reset()
     obs, reward, terminated, truncated, info = venv.step(actions)   # actions: (1024, 1) float32
 
-Observations and actions are float32 NumPy arrays. A bad action, task or call order raises
-ValueError naming the problem. If gymnasium is importable, the environments are registered as
-"apes/CorridorMaze-v0" and "apes/Pendulum-v0"; apes does not need gymnasium.
+    env = apes.Stack(task="blocks-4", expert_noise=0.1)   # when the build has Bullet (HAS_STACK)
+
+Observations and actions are float32 NumPy arrays. A bad action, task, setting or call order
+raises ValueError naming the problem. If gymnasium is importable, the environments are
+registered as "apes/CorridorMaze-v0", "apes/Pendulum-v0" (and "apes/Stack-v0") through
+gymnasium.Env adapters; apes does not need gymnasium.
 """
 
 import csv
@@ -21,6 +24,7 @@ import re
 import shutil
 import signal
 import subprocess
+import sys
 import threading
 import time
 from dataclasses import dataclass, field
@@ -29,13 +33,18 @@ from typing import Callable, Dict, Optional, Tuple
 import numpy as np
 
 from . import _apes
-from ._apes import (CORRIDOR_TRANSFER_TASKS, CorridorMaze, Error, Pendulum, Policy,
-                    VectorCorridorMaze)
+from ._apes import (CORRIDOR_TRANSFER_TASKS, HAS_STACK, CorridorMaze, CorridorPolicy, Error,
+                    Pendulum, VectorCorridorMaze)
 
 __version__ = _apes.__version__
 __all__ = ["Box", "CorridorMaze", "Pendulum", "VectorCorridorMaze", "CORRIDOR_TRANSFER_TASKS",
-           "Error", "Run", "load_run", "bc", "transfer", "run", "Progress", "command", "Policy",
-           "load_policy"]
+           "HAS_STACK", "Error", "Run", "load_run", "bc", "transfer", "run", "Progress",
+           "command", "CorridorPolicy", "load_policy"]
+if HAS_STACK:
+    from ._apes import STACK_SOURCE_TASKS, STACK_TRANSFER_TASKS, Stack, StackPolicy, VectorStack
+
+    __all__ += ["Stack", "VectorStack", "StackPolicy", "STACK_TRANSFER_TASKS",
+                "STACK_SOURCE_TASKS"]
 
 
 @dataclass(frozen=True)
@@ -68,11 +77,14 @@ def _box(d) -> Box:
     return Box(tuple(d["shape"]), low, high)
 
 
-for _cls in (CorridorMaze, Pendulum):
+_ENVS = [CorridorMaze, Pendulum] + ([Stack] if HAS_STACK else [])
+for _cls in _ENVS:
     _cls.observation_space = _box(_cls.observation_box)
     _cls.action_space = _box(_cls.action_box)
-VectorCorridorMaze.single_observation_space = CorridorMaze.observation_space
-VectorCorridorMaze.single_action_space = CorridorMaze.action_space
+for _vec, _single in [(VectorCorridorMaze, CorridorMaze)] + (
+        [(VectorStack, Stack)] if HAS_STACK else []):
+    _vec.single_observation_space = _single.observation_space
+    _vec.single_action_space = _single.action_space
 
 @dataclass
 class Run:
@@ -201,6 +213,18 @@ _PROGRESS = re.compile(r"(\d+)/(\d+)\s")
 def _train(sub: str, out, options: dict, overrides: dict,
            progress: Optional[Callable[[Progress], None]], poll: float) -> Run:
     out = os.fspath(out)
+    bar = None
+    if progress is True:  # a bar: tqdm's when it is importable, else a line on stderr
+        bar = _progress_bar(f"apes {sub} {os.path.basename(os.path.normpath(out))}")
+        progress = bar.update_to
+    try:
+        return _train_child(sub, out, options, overrides, progress, poll)
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+def _train_child(sub, out, options, overrides, progress, poll) -> Run:
     threads = options.pop("threads", None)
     argv = [command()] + ([] if threads is None else ["--threads", str(threads)]) + [sub]
     argv += _args(dict(options, out=out), overrides)
@@ -264,7 +288,8 @@ def bc(env="corridor", preset="quick", seed=0, out=None, *, config=None, env_set
        resume=False, overwrite=False, threads=None, progress=None, poll=0.5, **overrides) -> Run:
     """Stage 1 (`apes bc`) into `out`; returns its Run. Keyword overrides are config keys
     (`lr=1e-3` is `--set lr=1e-3`); a bad key or value raises ValueError with the command's
-    message. `progress(Progress)` is called every `poll` seconds while it trains. Ctrl-C stops
+    message. `progress(Progress)` is called every `poll` seconds while it trains; progress=True
+    draws a bar instead (tqdm's when tqdm is importable, else one line on stderr). Ctrl-C stops
     the run with its last training state kept: `bc(..., resume=True)` goes on from it.
     `threads`: the command's --threads (threads of the matrix products; its default is 1)."""
     if out is None:
@@ -316,24 +341,122 @@ def run(env="corridor", task=None, methods=("apes",), preset="quick", seed=0, ou
     return runs
 
 
-def load_policy(path, from_=None) -> Policy:
-    """The trained policy of a finished stage-2 run on CorridorMaze (its checkpoint/), acting as
-    the trainer acts: `policy.act(observations, actions, deterministic=False, seed=0)` gives the
-    action after an observation history of shape (t + 1, 5) and the t actions taken; and
-    `policy.evaluate()` repeats the run's final evaluation, (mean return, returns). A method
-    that reuses stage 1's pi^L reads it from the stage-1 run that run.json names, or from
-    `from_` if it has moved."""
+def load_policy(path, from_=None):
+    """The trained policy of a finished stage-2 run (its checkpoint/) on CorridorMaze or Stack,
+    acting as the trainer acts: `policy.act(observations, actions, deterministic=False, seed=0)`
+    gives the action after an observation history of shape (t + 1, obs) and the t actions taken,
+    or (n, d) actions for a batch of n histories of shape (n, t + 1, obs) and (n, t, d) (history
+    i draws from seed's stream i, so history 0 acts as a single history would); and
+    `policy.evaluate()` repeats the run's final evaluation, a dict of return_mean, return_std,
+    success_rate and eval_episodes as result.json reports them. A method that reuses stage 1's
+    modules reads them from the stage-1 run that run.json names, or from `from_` if it has moved
+    (the fingerprint run.json recorded must match). A Stack run acts in the settings it was made
+    with (run.json's env_settings)."""
+    path = os.fspath(path)
     if isinstance(from_, Run):
         from_ = from_.path
-    return Policy(os.fspath(path), "" if from_ is None else os.fspath(from_))
+    from_ = "" if from_ is None else os.fspath(from_)
+    info = os.path.join(path, "run.json")
+    env = None
+    if os.path.isfile(info):
+        with open(info, encoding="utf-8") as f:
+            try:
+                env = json.load(f).get("env")
+            except (json.JSONDecodeError, AttributeError):
+                raise ValueError(f"{info}: not a stage-2 run's run.json") from None
+    if env == "stack":
+        if not HAS_STACK:
+            raise ValueError(f"{path} is a Stack run; this build of apes has no Stack domain "
+                             "(configure with APES_WITH_STACK=ON and Bullet)")
+        return StackPolicy(path, from_)
+    return CorridorPolicy(path, from_)
 
 
-try:  # optional: register with Gymnasium when it is there
-    import gymnasium as _gym  # noqa: F401
-except ImportError:  # pragma: no cover - gymnasium is not a dependency
-    _gym = None
-if _gym is not None:  # pragma: no cover
-    from gymnasium.envs.registration import register as _register
+class _TextBar:
+    """progress=True without tqdm: one line on stderr, rewritten."""
 
-    _register(id="apes/CorridorMaze-v0", entry_point="apes:CorridorMaze")
-    _register(id="apes/Pendulum-v0", entry_point="apes:Pendulum")
+    def __init__(self, desc):
+        self.desc, self.n, self.total = desc, 0.0, None
+
+    def update_to(self, p):
+        self.n, self.total = p.done, p.total
+        if p.total == p.total and p.done == p.done:  # not NaN
+            sys.stderr.write(f"\r{self.desc}: {p.done:.0f}/{p.total:.0f}  {p.seconds:.0f} s")
+        else:
+            sys.stderr.write(f"\r{self.desc}: starting  {p.seconds:.0f} s")
+        sys.stderr.flush()
+
+    def close(self):
+        sys.stderr.write("\n")
+
+
+class _TqdmBar:
+    def __init__(self, tqdm, desc):
+        self.bar = tqdm(desc=desc, total=None, unit="step")
+
+    def update_to(self, p):
+        if p.total == p.total and self.bar.total != p.total:
+            self.bar.total = p.total
+        if p.done == p.done:
+            self.bar.update(p.done - self.bar.n)
+
+    def close(self):
+        self.bar.close()
+
+
+def _progress_bar(desc):
+    """A tqdm bar when tqdm is importable, else a plain line on stderr."""
+    try:
+        from tqdm import tqdm
+    except ImportError:
+        return _TextBar(desc)
+    return _TqdmBar(tqdm, desc)
+
+
+def _gym_adapter(gym, cls):
+    """A gymnasium.Env around one of apes's environments (gymnasium's make wraps only Envs)."""
+
+    def space(box):
+        low = -np.inf if box.low is None else box.low
+        high = np.inf if box.high is None else box.high
+        return gym.spaces.Box(low=low, high=high, shape=box.shape, dtype=np.float32)
+
+    class Adapter(gym.Env):
+        metadata = {"render_modes": []}
+        observation_space = space(cls.observation_space)
+        action_space = space(cls.action_space)
+
+        def __init__(self, **kwargs):
+            self.env = cls(**kwargs)
+
+        def reset(self, *, seed=None, options=None):
+            super().reset(seed=seed)
+            return self.env.reset(seed=seed)
+
+        def step(self, action):
+            return self.env.step(np.asarray(action, dtype=np.float32))
+
+    Adapter.__name__ = Adapter.__qualname__ = "Gym" + cls.__name__
+    return Adapter
+
+
+def _register_with_gymnasium():
+    """Registers apes/<Env>-v0 with gymnasium, when it is importable; the adapters are
+    apes.gym_envs[<Env>]. Returns the ids registered."""
+    try:
+        import gymnasium as gym
+        from gymnasium.envs.registration import register
+    except ImportError:
+        return []
+    ids = []
+    for cls in _ENVS:
+        gym_envs[cls.__name__] = _gym_adapter(gym, cls)
+        env_id = f"apes/{cls.__name__}-v0"
+        # The class itself: gymnasium takes a callable entry point as well as "module:attr".
+        register(id=env_id, entry_point=gym_envs[cls.__name__])
+        ids.append(env_id)
+    return ids
+
+
+gym_envs = {}  # the gymnasium adapters by name, once registered
+_register_with_gymnasium()

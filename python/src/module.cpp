@@ -5,17 +5,20 @@
 //   obs, reward, terminated, truncated, info = env.step(action)
 //   env.expert_action()
 //
+// (apes.Stack(task=..., **settings) and apes.Pendulum() alike; Stack when the build has Bullet)
 // and a vectorised variant (apes.VectorCorridorMaze(n, task, seed)) whose step() takes an (n, d)
 // array and steps every environment in C++ with the GIL released, resetting an environment in
 // the step that ends its episode (info["final_observation"] holds the last observation), as
 // Gymnasium's vector environments of version 0.29 do. The pure-Python package (apes/__init__.py)
-// adds the spaces and the registration with Gymnasium when it is importable.
+// adds the spaces and the registration with Gymnasium when it is importable. A trained stage-2
+// policy (apes.load_policy) is methods::TrainedPolicy, the library's own loader.
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -29,10 +32,11 @@
 #include "apes/env/corridor_maze.hpp"
 #include "apes/env/pendulum.hpp"
 #include "apes/io/json_file.hpp"
-#include "apes/methods/registry.hpp"
-#include "apes/nn/serialize.hpp"
-#include "apes/paper/corridor.hpp"
-#include "apes/policy.hpp"
+#include "apes/methods/trained.hpp"
+#include "apes/paper/presets.hpp"
+#ifdef APES_PYTHON_STACK
+#include "apes/stack.hpp"
+#endif
 
 namespace py = pybind11;
 
@@ -218,202 +222,180 @@ py::dict box(std::size_t n, const std::array<Real, E::action_dim>* low = nullptr
 
 using Corridor = apes::CorridorMaze<>;
 
-Corridor corridor(const std::string& task) {
-  const auto names = Corridor::transfer_task_names();
-  for (std::string_view n : names)
-    if (n == task) return Corridor(Corridor::transfer_task(task));
-  for (const auto& t : Corridor::source_tasks())
-    if (Corridor::task_name(t) == task) return Corridor(t);
+/// E on the task called `task`: a transfer task, or a source task by its name.
+template <class E>
+typename E::Task task_of(const std::string& task, const char* label) {
+  for (std::string_view n : E::transfer_task_names())
+    if (n == task) return E::transfer_task(task);
+  for (const auto& t : E::source_tasks())
+    if (E::task_name(t) == task) return t;
   std::string valid;
-  for (std::string_view n : names) valid += (valid.empty() ? "" : ", ") + std::string(n);
-  throw py::value_error("unknown task '" + task + "' for CorridorMaze; valid tasks: " + valid +
-                        " and the source tasks (" +
-                        Corridor::task_name(Corridor::source_tasks()[0]) + ", ...)");
+  for (std::string_view n : E::transfer_task_names())
+    valid += (valid.empty() ? "" : ", ") + std::string(n);
+  throw py::value_error("unknown task '" + task + "' for " + label + "; valid tasks: " + valid +
+                        " and the source tasks (" + E::task_name(E::source_tasks()[0]) + ", ...)");
 }
 
-/// A trained stage-2 policy of a CorridorMaze run, loaded from its checkpoint (pi_h.params, and
-/// pi_l.params or pi.params; a reused pi^L from the stage-1 run the run names), acting from an
-/// observation history as the trainer acts (Stage2::action: z ~ pi^H or its mode, then pi^L's
-/// sample or mean).
+/// The environment a run was made with (run.json's env_settings; E's defaults without them).
+template <class E>
+E environment_of(const nlohmann::json&) {
+  return E();
+}
+
+#ifdef APES_PYTHON_STACK
+using apes::stack::Stack;
+
+/// Stack's settings from keyword arguments (apes/stack/settings.hpp), checked.
+apes::stack::StackConfig stack_config(const py::kwargs& settings) {
+  apes::stack::StackConfig c{};
+  for (const auto& [key, value] : settings) {
+    const std::string name = py::str(key);
+    const apes::stack::Setting* s = apes::stack::find_setting(name);
+    if (s == nullptr)
+      throw py::value_error("Stack has no setting '" + name +
+                            "'; valid settings: " + apes::stack::setting_names());
+    if (auto problem = apes::stack::set(c, *s, value.cast<double>()))
+      throw py::value_error("Stack: " + *problem);
+  }
+  return c;
+}
+
+template <>
+Stack environment_of<Stack>(const nlohmann::json& run) {
+  apes::stack::StackConfig c{};
+  if (run.contains("env_settings"))
+    for (const auto& [key, value] : run.at("env_settings").items())
+      if (const auto* s = apes::stack::find_setting(key))
+        if (auto problem = apes::stack::set(c, *s, value.get<double>()))
+          throw py::value_error("run.json's env_settings: " + *problem);
+  return Stack(Stack::source_tasks()[0], c);
+}
+#endif
+
+/// A trained stage-2 policy of a run on E (methods::load_policy), acting from an observation
+/// history as the trainer acts (Stage2::action), one history or a batch of them.
+template <class E, std::size_t D>
 class PyPolicy {
  public:
-  using Pol = apes::paper::CorridorPolicy;
-  using FlatPol = apes::paper::CorridorFlatPolicy;
-  using Hier = apes::HierarchicalPolicy<Pol, Corridor, Real>;
-  using FlatPi = apes::FlatNet<FlatPol, Corridor, Real>;
-  using HighIgf = typename Pol::high::igf;
-  using LowIgf = typename Pol::low::igf;
-
-  PyPolicy(const std::string& run_dir, const std::string& from_dir) : dir_(run_dir) {
-    namespace fs = std::filesystem;
-    const auto read = [](const fs::path& p) {
-      if (!fs::exists(p)) throw py::value_error(p.string() + " is missing: not a stage-2 run");
-      return apes::io::read_json(p);
-    };
-    run_ = read(dir_ / "run.json");
-    config_ = read(dir_ / "config.json");
-    if (run_.value("env", "") != "corridor")
-      throw py::value_error(
-          "load_policy: only CorridorMaze runs are bound yet (this run's env is '" +
-          run_.value("env", std::string("?")) + "')");
-    method_ = run_.value("method", "");
-    task_ = config_.at("task").get<std::string>();
-    seed_ = config_.at("seed").get<std::uint64_t>();
-    deterministic_ = config_.value("eval_deterministic", false);
-    eval_episodes_ = config_.value("eval_episodes", std::int64_t(100));
-    bool known = false, reuses = false, flat = false;
-    apes::methods::with_method(apes::methods::All{}, method_, [&](auto tag) {
-      using M = typename decltype(tag)::type;
-      known = true;
-      reuses = M::reuses_low_level;
-      flat = M::flat_policy;
-    });
-    (void)known;
-    flat_ = flat;
-    const fs::path ck = dir_ / "checkpoint";
-    if (!fs::is_directory(ck))
-      throw py::value_error(ck.string() + " is missing: the run has not finished");
-    const auto sizes = [](const nlohmann::json& c, const char* key) {
-      std::vector<apes::Index> v;
-      for (const auto& x : c.at(key)) v.push_back(x.get<apes::Index>());
-      return v;
-    };
-    const auto module = [&](const nlohmann::json& c, const char* key, bool low) {
-      apes::ModuleConfig m;
-      m.hidden = sizes(c, key);
-      m.tanh = low ? apes::Tanh{c.at("low_log_std_min").get<double>(),
-                                c.at("low_log_std_max").get<double>()}
-                   : apes::Tanh{-20, 2};
-      return m;
-    };
-    apes::Rng init(0);
-    if (flat_) {
-      flat_pi_ = FlatPi(module(config_, "low_hidden", true), init, "pi");
-      apes::nn::load_parameters(ck / "pi.params", flat_pi_.all_parameters());
-      return;
-    }
-    const bool pretrained = config_.value("pretrained_high_level", false);
-    nlohmann::json stage1;
-    fs::path from = from_dir.empty() ? fs::path(run_.value("from", "")) : fs::path(from_dir);
-    if (reuses || pretrained) stage1 = read(from / "config.json");
-    const apes::ModuleConfig high =
-        pretrained ? module(stage1, "high_hidden", false) : module(config_, "high_hidden", false);
-    const apes::ModuleConfig low =
-        reuses ? module(stage1, "low_hidden", true) : module(config_, "low_hidden", true);
-    pi_ = Hier(high, low, init, "pi");
-    apes::nn::load_parameters(ck / "pi_h.params", pi_.high().all_parameters());
-    apes::nn::load_parameters((reuses ? from / "checkpoint" : ck) / "pi_l.params",
-                              pi_.low().all_parameters());
+  PyPolicy(const std::string& run_dir, const std::string& from_dir, const std::string& env) {
+    namespace m = apes::methods;
+    const m::Stage2Run run = m::Stage2Run::read(run_dir, env, from_dir);
+    policy_ = m::load_policy<E, D>(run, env, environment_of<E>(run.info));
+    // The task's features and id, as every episode of the run's task carries them.
+    apes::Rng rng(0);
+    policy_->begin_episode(proto_, rng);
   }
 
-  /// The action after `observations` (t + 1 rows) and `actions` (t rows) of an episode of the
-  /// run's task.
+  /// The action after `observations` (t + 1 rows) and `actions` (t rows), or a batch of such
+  /// histories ((n, t + 1, obs) and (n, t, d): history i acts from Rng(seed, i)).
   Array act(const Array& observations, const Array& actions, bool deterministic,
             std::uint64_t seed) {
-    apes::data::Episode<Corridor> ep;
-    fill(ep, observations, actions);
-    apes::Rng rng(seed, 0);
-    return to_action(act_on(ep, deterministic, rng));
-  }
-
-  /// The run's final evaluation again: `episodes` episodes of its task from Rng(seed, 30), as
-  /// Stage2::result() evaluates (its eval_deterministic); the mean return and each episode's.
-  py::tuple evaluate(std::optional<std::int64_t> episodes) {
-    const std::int64_t n = episodes.value_or(eval_episodes_);
-    apes::Rng rng(seed_, 30);
-    std::vector<double> returns;
+    const bool batch = observations.ndim() == 3;
+    const py::ssize_t n = batch ? observations.shape(0) : 1;
+    const py::ssize_t d = static_cast<py::ssize_t>(E::action_dim);
+    if (batch && (actions.ndim() != 3 || actions.shape(0) != n))
+      throw py::value_error("a batch of histories needs actions of shape (n, t, " +
+                            std::to_string(d) + ") with n = " + std::to_string(n));
+    std::vector<apes::data::Episode<E>> eps(static_cast<std::size_t>(n), proto_);
+    for (py::ssize_t i = 0; i < n; ++i)
+      fill(eps[std::size_t(i)], observations, actions, batch ? i : -1);
+    Array out = batch ? Array({n, d}) : Array(d);
+    Real* p = out.mutable_data();
     {
       py::gil_scoped_release release;
-      for (std::int64_t e = 0; e < n; ++e) {
-        Corridor env(Corridor::transfer_task(task_));
-        apes::data::Episode<Corridor> ep;
-        ep.observations.push_back(env.reset(rng));
-        ep.task = apes::task_features(env);
-        double ret = 0;
-        for (std::size_t t = 0; t < env.horizon(); ++t) {
-          const auto a = act_on(ep, deterministic_, rng);
-          const auto s = env.step(a);
-          ep.actions.push_back(a);
-          ep.observations.push_back(s.observation);
-          ret += static_cast<double>(s.reward);
-          if (s.done()) break;
-        }
-        returns.push_back(ret);
+      for (py::ssize_t i = 0; i < n; ++i) {
+        apes::Rng rng(seed, static_cast<std::uint64_t>(i));
+        const auto a = policy_->action(eps[std::size_t(i)], deterministic, rng);
+        std::copy(a.begin(), a.end(), p + i * d);
       }
     }
-    double mean = 0;
-    for (double r : returns) mean += r;
-    return py::make_tuple(returns.empty() ? 0.0 : mean / double(returns.size()), returns);
-  }
-
-  std::string method() const { return method_; }
-  std::string task() const { return task_; }
-
- private:
-  void fill(apes::data::Episode<Corridor>& ep, const Array& obs, const Array& act) const {
-    const auto d = static_cast<py::ssize_t>(Corridor::action_dim);
-    const auto o = static_cast<py::ssize_t>(Corridor::obs_dim);
-    if (obs.ndim() != 2 || obs.shape(1) != o || obs.shape(0) < 1)
-      throw py::value_error("observations must have shape (t + 1, " + std::to_string(o) + ")");
-    if (act.ndim() != 2 || act.shape(1) != d || act.shape(0) != obs.shape(0) - 1)
-      throw py::value_error("actions must have shape (t, " + std::to_string(d) +
-                            "): one fewer row than the observations");
-    for (py::ssize_t i = 0; i < obs.shape(0); ++i) {
-      typename Corridor::Observation x{};
-      for (py::ssize_t j = 0; j < o; ++j) x[std::size_t(j)] = obs.at(i, j);
-      ep.observations.push_back(x);
-    }
-    for (py::ssize_t i = 0; i < act.shape(0); ++i) {
-      typename Corridor::Action a{};
-      for (py::ssize_t j = 0; j < d; ++j) a[std::size_t(j)] = act.at(i, j);
-      ep.actions.push_back(a);
-    }
-    Corridor env(Corridor::transfer_task(task_));
-    ep.task = apes::task_features(env);
-  }
-
-  typename Corridor::Action act_on(const apes::data::Episode<Corridor>& ep, bool deterministic,
-                                   apes::Rng& rng) {
-    const std::size_t t = ep.actions.size();
-    write<HighIgf>(ep, t, xh_);
-    std::array<Real, Corridor::action_dim> u{};
-    if (flat_) {
-      const auto& heads = flat_pi_.forward(xh_, flat_ws_);
-      apes::sample_component(flat_pi_.distribution(), heads, 0, 0, deterministic, rng,
-                             std::span<Real>(u));
-    } else {
-      write<LowIgf>(ep, t, xl_);
-      pi_.act(xh_, xl_, deterministic, rng, ws_, std::span<Real>(u));
-    }
-    return apes::ActionMap<Corridor>::to_env(std::span<const Real>(u));
-  }
-
-  template <class I>
-  static void write(const apes::data::Episode<Corridor>& ep, std::size_t t, apes::MatrixR& x) {
-    constexpr auto n = apes::igf::input_size_v<I, Corridor>;
-    x.resize(1, static_cast<apes::Index>(n));
-    apes::igf::Input<I, Corridor>::write(t, ep.observations, ep.actions, ep.task,
-                                         std::span<Real>(x.data(), n));
-  }
-
-  static Array to_action(const typename Corridor::Action& a) {
-    Array out(static_cast<py::ssize_t>(Corridor::action_dim));
-    std::copy(a.begin(), a.end(), out.mutable_data());
     return out;
   }
 
-  std::filesystem::path dir_;
-  nlohmann::json run_, config_;
-  std::string method_, task_;
-  std::uint64_t seed_ = 0;
-  bool deterministic_ = false, flat_ = false;
-  std::int64_t eval_episodes_ = 100;
-  Hier pi_;
-  FlatPi flat_pi_;
-  typename Hier::Workspace ws_;
-  typename FlatPi::Workspace flat_ws_;
-  apes::MatrixR xh_, xl_;
+  /// The run's final evaluation again (as result.json reports it), or `episodes` episodes of it.
+  py::dict evaluate(std::optional<std::int64_t> episodes) {
+    if (episodes && *episodes < 1) throw py::value_error("episodes must be at least 1");
+    apes::ReturnStats s;
+    {
+      py::gil_scoped_release release;
+      s = policy_->final_evaluation(episodes);
+    }
+    py::dict r;
+    r["return_mean"] = s.mean();
+    r["return_std"] = s.stddev();
+    r["success_rate"] = s.success_rate();
+    r["eval_episodes"] = s.episodes();
+    return r;
+  }
+
+  std::string method() const { return policy_->method(); }
+  std::string task() const { return policy_->config().task; }
+  bool deterministic() const { return policy_->config().eval_deterministic; }
+
+ private:
+  void fill(apes::data::Episode<E>& ep, const Array& obs, const Array& act, py::ssize_t b) const {
+    const auto d = static_cast<py::ssize_t>(E::action_dim);
+    const auto o = static_cast<py::ssize_t>(E::obs_dim);
+    const py::ssize_t k = b < 0 ? 0 : 1;  // the axis after the batch's
+    if (obs.ndim() != 2 + k || obs.shape(1 + k) != o || obs.shape(k) < 1)
+      throw py::value_error(std::string("observations must have shape (") + (k ? "n, " : "") +
+                            "t + 1, " + std::to_string(o) + ")");
+    if (act.ndim() != 2 + k || act.shape(1 + k) != d || act.shape(k) != obs.shape(k) - 1)
+      throw py::value_error(std::string("actions must have shape (") + (k ? "n, " : "") + "t, " +
+                            std::to_string(d) + "): one fewer row than the observations");
+    const Real* po = obs.data() + (k ? b * obs.shape(1) * o : 0);
+    const Real* pa = act.data() + (k ? b * act.shape(1) * d : 0);
+    ep.observations.assign(std::size_t(obs.shape(k)), {});
+    ep.actions.assign(std::size_t(act.shape(k)), {});
+    for (std::size_t i = 0; i < ep.observations.size(); ++i)
+      std::copy(po + i * o, po + (i + 1) * o, ep.observations[i].begin());
+    for (std::size_t i = 0; i < ep.actions.size(); ++i)
+      std::copy(pa + i * d, pa + (i + 1) * d, ep.actions[i].begin());
+  }
+
+  std::unique_ptr<apes::methods::TrainedPolicy<E>> policy_;
+  apes::data::Episode<E> proto_;
 };
+
+template <class E, std::size_t D>
+void bind_policy(py::module_& m, const char* name, const char* env, const char* doc) {
+  using P = PyPolicy<E, D>;
+  const std::string env_name = env;
+  py::class_<P>(m, name, doc)
+      .def(py::init([env_name](const std::string& run_dir, const std::string& from_dir) {
+             return std::make_unique<P>(run_dir, from_dir, env_name);
+           }),
+           py::arg("run_dir"), py::arg("from_dir") = "")
+      .def("act", &P::act, py::arg("observations"), py::arg("actions"), py::kw_only(),
+           py::arg("deterministic") = false, py::arg("seed") = 0,
+           "The action after an observation history (t + 1, obs) and the actions taken (t, d); "
+           "or a batch of histories (n, t + 1, obs), (n, t, d) giving (n, d).")
+      .def("evaluate", &P::evaluate, py::arg("episodes") = py::none(),
+           "The run's final evaluation again: return_mean, return_std, success_rate, "
+           "eval_episodes as result.json reports them.")
+      .def_property_readonly("method", &P::method)
+      .def_property_readonly("task", &P::task)
+      .def_property_readonly("deterministic", &P::deterministic,
+                             "Whether the run evaluated with argmax z and mean actions.");
+}
+
+template <class E, class Cls>
+void boxes(Cls& c) {
+  c.def_property_readonly_static("observation_box", [](py::object) {
+     return box<E>(E::obs_dim);
+   }).def_property_readonly_static("action_box", [](py::object) {
+    return box<E>(E::action_dim, &E::action_low, &E::action_high);
+  });
+}
+
+template <class E>
+auto bind_vector(py::module_& m, const char* name, const char* doc) {
+  return py::class_<PyVectorEnv<E>>(m, name, doc)
+      .def("reset", &PyVectorEnv<E>::reset, py::kw_only(), py::arg("seed") = py::none())
+      .def("step", &PyVectorEnv<E>::step, py::arg("actions"))
+      .def("expert_actions", &PyVectorEnv<E>::expert_actions)
+      .def_property_readonly("num_envs", &PyVectorEnv<E>::size);
+}
 
 template <class E, class Cls>
 void common(Cls& c) {
@@ -436,14 +418,12 @@ PYBIND11_MODULE(_apes, m) {
 
   auto cm = py::class_<PyEnv<Corridor>>(m, "CorridorMaze",
                                         "CorridorMaze (appendix C.1): 5 corridors of length 5.");
-  cm.def(py::init([](const std::string& task) { return PyEnv<Corridor>(corridor(task)); }),
+  cm.def(py::init([](const std::string& task) {
+           return PyEnv<Corridor>(Corridor(task_of<Corridor>(task, "CorridorMaze")));
+         }),
          py::kw_only(), py::arg("task") = "sparse-2");
   common<Corridor>(cm);
-  cm.def_property_readonly_static("observation_box", [](py::object) {
-      return box<Corridor>(Corridor::obs_dim);
-    }).def_property_readonly_static("action_box", [](py::object) {
-    return box<Corridor>(Corridor::action_dim, &Corridor::action_low, &Corridor::action_high);
-  });
+  boxes<Corridor>(cm);
   constexpr auto tasks = Corridor::transfer_task_names();
   m.attr("CORRIDOR_TRANSFER_TASKS") = std::vector<std::string>(tasks.begin(), tasks.end());
 
@@ -451,32 +431,47 @@ PYBIND11_MODULE(_apes, m) {
       m, "Pendulum", "Gymnasium's Pendulum-v1 dynamics, actions in [-1, 1].");
   pe.def(py::init([] { return PyEnv<apes::Pendulum>(apes::Pendulum()); }));
   common<apes::Pendulum>(pe);
-  pe.def_property_readonly_static("observation_box", [](py::object) {
-      return box<apes::Pendulum>(apes::Pendulum::obs_dim);
-    }).def_property_readonly_static("action_box", [](py::object) {
-    return box<apes::Pendulum>(apes::Pendulum::action_dim, &apes::Pendulum::action_low,
-                               &apes::Pendulum::action_high);
-  });
+  boxes<apes::Pendulum>(pe);
 
-  py::class_<PyVectorEnv<Corridor>>(m, "VectorCorridorMaze",
-                                    "n CorridorMazes stepped together in C++.")
+  bind_vector<Corridor>(m, "VectorCorridorMaze", "n CorridorMazes stepped together in C++.")
       .def(py::init([](std::size_t n, const std::string& task, std::uint64_t seed) {
-             return PyVectorEnv<Corridor>(n, corridor(task), seed);
+             return PyVectorEnv<Corridor>(n, Corridor(task_of<Corridor>(task, "CorridorMaze")),
+                                          seed);
            }),
-           py::arg("n"), py::kw_only(), py::arg("task") = "sparse-2", py::arg("seed") = 0)
-      .def("reset", &PyVectorEnv<Corridor>::reset, py::kw_only(), py::arg("seed") = py::none())
-      .def("step", &PyVectorEnv<Corridor>::step, py::arg("actions"))
-      .def("expert_actions", &PyVectorEnv<Corridor>::expert_actions)
-      .def_property_readonly("num_envs", &PyVectorEnv<Corridor>::size);
+           py::arg("n"), py::kw_only(), py::arg("task") = "sparse-2", py::arg("seed") = 0);
+  bind_policy<Corridor, apes::paper::kCorridorDepth>(
+      m, "CorridorPolicy", "corridor", "A trained stage-2 policy of a CorridorMaze run.");
 
-  py::class_<PyPolicy>(m, "Policy", "A trained stage-2 policy of a CorridorMaze run.")
-      .def(py::init<const std::string&, const std::string&>(), py::arg("run_dir"),
-           py::arg("from_dir") = "")
-      .def("act", &PyPolicy::act, py::arg("observations"), py::arg("actions"), py::kw_only(),
-           py::arg("deterministic") = false, py::arg("seed") = 0,
-           "The action after an observation history (t + 1, 5) and the actions taken (t, 1).")
-      .def("evaluate", &PyPolicy::evaluate, py::arg("episodes") = py::none(),
-           "The run's final evaluation again: (mean return, returns).")
-      .def_property_readonly("method", &PyPolicy::method)
-      .def_property_readonly("task", &PyPolicy::task);
+#ifdef APES_PYTHON_STACK
+  m.attr("HAS_STACK") = true;
+  auto st = py::class_<PyEnv<Stack>>(
+      m, "Stack",
+      "Stack (appendix C.2): a Panda-like arm stacking four blocks in Bullet. Keyword "
+      "arguments set the domain's settings (expert_noise, friction, ...).");
+  st.def(py::init([](const std::string& task, const py::kwargs& settings) {
+           return PyEnv<Stack>(Stack(task_of<Stack>(task, "Stack"), stack_config(settings)));
+         }),
+         py::kw_only(), py::arg("task") = "blocks-4");
+  common<Stack>(st);
+  boxes<Stack>(st);
+  st.def_property_readonly(
+      "success", [](PyEnv<Stack>& e) { return e.env().success(); },
+      "Whether every block of the task's order is on the stack.");
+  constexpr auto stack_tasks = Stack::transfer_task_names();
+  m.attr("STACK_TRANSFER_TASKS") = std::vector<std::string>(stack_tasks.begin(), stack_tasks.end());
+  std::vector<std::string> sources;
+  for (const auto& t : Stack::source_tasks()) sources.push_back(Stack::task_name(t));
+  m.attr("STACK_SOURCE_TASKS") = sources;
+  bind_vector<Stack>(m, "VectorStack", "n Stacks stepped together in C++ (GIL released).")
+      .def(py::init([](std::size_t n, const std::string& task, std::uint64_t seed,
+                       const py::kwargs& settings) {
+             return PyVectorEnv<Stack>(
+                 n, Stack(task_of<Stack>(task, "Stack"), stack_config(settings)), seed);
+           }),
+           py::arg("n"), py::kw_only(), py::arg("task") = "blocks-4", py::arg("seed") = 0);
+  bind_policy<Stack, apes::paper::kStackDepth>(m, "StackPolicy", "stack",
+                                               "A trained stage-2 policy of a Stack run.");
+#else
+  m.attr("HAS_STACK") = false;
+#endif
 }

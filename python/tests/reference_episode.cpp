@@ -3,12 +3,16 @@
 // full precision, stepped exactly as the Python environment steps (Rng(seed, 0), reset, then
 // expert_action and step until the episode ends).
 //   apes_py_reference corridor TASK SEED | apes_py_reference pendulum - SEED
+//   apes_py_reference stack TASK SEED (with the Stack domain)
 #include <cstdio>
 #include <cstdlib>
 #include <string>
 
 #include "apes/env/corridor_maze.hpp"
 #include "apes/env/pendulum.hpp"
+#ifdef APES_PYTHON_STACK
+#include "apes/stack.hpp"
+#endif
 
 namespace {
 template <class A>
@@ -43,7 +47,7 @@ int episode(E env, unsigned long long seed) {
 
 int main(int argc, char** argv) {
   if (argc != 4) {
-    std::fprintf(stderr, "usage: %s corridor|pendulum TASK SEED\n", argv[0]);
+    std::fprintf(stderr, "usage: %s corridor|pendulum|stack TASK SEED\n", argv[0]);
     return 2;
   }
   const std::string env = argv[1];
@@ -53,6 +57,14 @@ int main(int argc, char** argv) {
     return episode(C(C::transfer_task(argv[2])), seed);
   }
   if (env == "pendulum") return episode(apes::Pendulum(), seed);
+#ifdef APES_PYTHON_STACK
+  if (env == "stack") {
+    using S = apes::stack::Stack;
+    for (const auto& t : S::source_tasks())
+      if (S::task_name(t) == argv[2]) return episode(S(t), seed);
+    return episode(S(S::transfer_task(argv[2])), seed);
+  }
+#endif
   std::fprintf(stderr, "unknown environment %s\n", argv[1]);
   return 2;
 }

@@ -32,19 +32,25 @@ def python_episode(env, seed):
             return rows
 
 
+needs_stack = pytest.mark.skipif(not apes.HAS_STACK, reason="built without the Stack domain")
+
+
 @pytest.mark.parametrize("env,task,make", [
     ("corridor", "sparse-2", lambda: apes.CorridorMaze(task="sparse-2")),
     ("corridor", "semi-sparse-4", lambda: apes.CorridorMaze(task="semi-sparse-4")),
     ("pendulum", "-", apes.Pendulum),
+    pytest.param("stack", "blocks-4", lambda: apes.Stack(task="blocks-4"), marks=needs_stack),
+    pytest.param("stack", "source-1-3", lambda: apes.Stack(task="source-1-3"), marks=needs_stack),
 ])
 @pytest.mark.parametrize("seed", [0, 7])
 def test_a_seeded_expert_episode_is_the_cpp_one_step_by_step(env, task, make, seed):
     want = reference(env, task, seed)
     got = python_episode(make(), seed)
     assert len(got) == len(want)
-    # CorridorMaze does no arithmetic on floats: the same bits. Pendulum integrates in double;
-    # GCC contracts its multiply-adds per translation unit, so the module and the reference
-    # program may differ in the last bits (docs/python.md): equal to 1e-5.
+    # CorridorMaze does no arithmetic on floats: the same bits. Pendulum integrates in double
+    # and Stack's scene code is inlined into each program; GCC contracts multiply-adds per
+    # translation unit, so the module and the reference program may differ in the last bits
+    # (docs/python.md): equal to 1e-5.
     same = np.array_equal if env == "corridor" else (
         lambda a, b: np.allclose(a, b, rtol=1e-5, atol=1e-5))
     for t, (g, w) in enumerate(zip(got, want)):
@@ -140,3 +146,49 @@ def test_the_vector_experts_solve_sparse_2():
         solved += terminated
     # Every episode of the expert ends solved (terminated) with the sparse reward 1.
     assert np.all(solved >= 2) and np.array_equal(total, solved)
+
+
+@needs_stack
+def test_stack_takes_its_settings_by_name_and_refuses_bad_ones():
+    env = apes.Stack(task="blocks-4", expert_noise=0.0, friction=0.9)
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == apes.Stack.observation_space.shape == (29,)
+    assert apes.Stack.action_space.shape == (4,) and list(apes.Stack.action_space.low) == [-1] * 4
+    assert env.horizon == 65 and apes.STACK_TRANSFER_TASKS == ["blocks-4"]
+    assert len(apes.STACK_SOURCE_TASKS) == 6
+    ret = 0.0
+    while True:  # the noiseless expert stacks the four blocks
+        _, r, terminated, truncated, _ = env.step(env.expert_action())
+        ret += r
+        if terminated or truncated:
+            break
+    assert terminated and env.success and ret == 4.0
+    with pytest.raises(ValueError, match="no setting 'tube'; valid settings: expert_noise"):
+        apes.Stack(tube=3)
+    with pytest.raises(ValueError, match="expert_noise must be at least 0"):
+        apes.Stack(expert_noise=-1)
+    with pytest.raises(ValueError, match="substeps must be a whole number"):
+        apes.Stack(substeps=2.5)
+    with pytest.raises(ValueError, match="unknown task 'blocks-5' for Stack"):
+        apes.Stack(task="blocks-5")
+
+
+@needs_stack
+def test_the_vector_stack_steps_as_single_stacks():
+    # Stack starts every episode in the same state and its dynamics draw nothing: given the
+    # same actions, each of the vector's environments is a single Stack.
+    venv = apes.VectorStack(3, task="source-0-1", seed=2)
+    singles = [apes.Stack(task="source-0-1") for _ in range(3)]
+    obs, _ = venv.reset()
+    for i, e in enumerate(singles):
+        assert np.array_equal(obs[i], e.reset(seed=i)[0])
+    rng = np.random.default_rng(1)
+    for _ in range(5):
+        actions = rng.uniform(-1, 1, size=(3, 4)).astype(np.float32)
+        obs, reward, terminated, truncated, _ = venv.step(actions)
+        for i, e in enumerate(singles):
+            o, r, te, tr, _ = e.step(actions[i])
+            assert np.array_equal(obs[i], o) and reward[i] == np.float32(r)
+            assert (terminated[i], truncated[i]) == (te, tr)
+    with pytest.raises(ValueError, match=r"shape \(3, 4\)"):
+        venv.step(np.zeros((3, 1), np.float32))

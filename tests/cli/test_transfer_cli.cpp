@@ -9,6 +9,8 @@
 #include <string>
 
 #include "../support/run_cli.hpp"
+#include "apes/methods/trained.hpp"
+#include "apes/paper/corridor.hpp"
 
 #ifdef APES_CLI
 namespace {
@@ -74,8 +76,8 @@ TEST_CASE("apes run does both stages and prints APES beside a baseline and the p
 TEST_CASE("apes transfer gives a bit-identical result.json for a seed and another for another") {
   const auto a = scratch("transfer-a"), b = scratch("transfer-b"), c = scratch("transfer-c");
   const std::string args =
-      "transfer --task semi-sparse-4 --method apes-h1 --preset smoke --from '" + transfer_bc_run().string() +
-      "' --out ";
+      "transfer --task semi-sparse-4 --method apes-h1 --preset smoke --from '" +
+      transfer_bc_run().string() + "' --out ";
   REQUIRE(cli(args + "'" + a.string() + "' --seed 3").code == 0);
   REQUIRE(cli(args + "'" + b.string() + "' --seed 3").code == 0);
   REQUIRE(cli(args + "'" + c.string() + "' --seed 4").code == 0);
@@ -153,4 +155,56 @@ TEST_CASE("apes run refuses a stage 1 of another seed or preset, and --overwrite
   CHECK(read_json(dir / "rec-sac" / "result.json").at("seed") == 2);
   std::filesystem::remove_all(dir);
 }
+TEST_CASE("methods::load_policy reads a finished run back: its final evaluation is the run's") {
+  // The three shapes of pi: a frozen reused pi^L (apes, with a prior), a new pi^H and pi^L
+  // (apes-h1-kl-a) and a flat pi (rec-sac).
+  using C = apes::CorridorMaze<>;
+  namespace fs = std::filesystem;
+  const auto dir = scratch("load-policy");
+  const auto load = [](const apes::methods::Stage2Run& run) {
+    return apes::methods::load_policy<C, apes::paper::kCorridorDepth>(run, "corridor");
+  };
+  for (const char* m : {"apes", "apes-h1-kl-a", "rec-sac"}) {
+    const auto r = cli(std::string("transfer --task semi-sparse-4 --method ") + m +
+                       " --preset smoke --seed 3 --from '" + transfer_bc_run().string() +
+                       "' --out '" + (dir / m).string() + "'");
+    INFO(r.out);
+    REQUIRE(r.code == 0);
+    const auto run = apes::methods::Stage2Run::read(dir / m, "corridor");
+    CHECK(run.method == m);
+    CHECK(run.needs_stage1 == (std::string(m) != "rec-sac"));  // apes-h1-kl-a: its prior
+    auto pi = load(run);
+    const auto result = read_json(dir / m / "result.json");
+    const apes::ReturnStats s = pi->final_evaluation();
+    CHECK(s.mean() == result.at("return_mean").get<double>());
+    CHECK(s.stddev() == result.at("return_std").get<double>());
+    CHECK(s.episodes() == result.at("eval_episodes").get<std::size_t>());
+    // It acts in a loop of one's own as it evaluates: the same episode for the same stream.
+    apes::data::Episode<C> ep;
+    apes::Rng a(7), b(7);
+    C env = pi->begin_episode(ep, a);
+    const auto first = pi->action(ep, true, a);
+    C env2 = pi->begin_episode(ep, b);
+    CHECK(pi->action(ep, true, b) == first);
+    (void)env;
+    (void)env2;
+  }
+  // Not a stage-2 run, another environment, a stage-1 run that moved or changed: refused by name.
+  CHECK_THROWS_WITH(apes::methods::Stage2Run::read(transfer_bc_run(), "corridor"),
+                    Catch::Contains("is not a stage-2 run: run.json is missing"));
+  CHECK_THROWS_WITH(apes::methods::Stage2Run::read(dir / "apes", "stack"),
+                    Catch::Contains("made on environment corridor, not stack"));
+  const auto moved = dir / "moved-bc";
+  fs::copy(transfer_bc_run(), moved, fs::copy_options::recursive);
+  const auto elsewhere = apes::methods::Stage2Run::read(dir / "apes", "corridor", moved);
+  CHECK(elsewhere.from == moved);
+  CHECK(load(elsewhere)->final_evaluation().mean() ==
+        read_json(dir / "apes" / "result.json").at("return_mean").get<double>());
+  std::ofstream(moved / "checkpoint" / "pi_l.params", std::ios::binary) << "other modules";
+  CHECK_THROWS_WITH(load(elsewhere), Catch::Contains("run.json's from_checkpoint"));
+  const auto nowhere = apes::methods::Stage2Run::read(dir / "apes", "corridor", dir / "none");
+  CHECK_THROWS_WITH(load(nowhere), Catch::Contains("is not there"));
+  fs::remove_all(dir);
+}
+
 #endif

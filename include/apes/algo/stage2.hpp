@@ -91,7 +91,7 @@ class Stage2 {
   static constexpr bool flat = Actor::flat;
   static constexpr bool has_prior = Prior::present;
   /// Whether the method reuses stage-1 modules (its prior, or pi^L).
-  static constexpr bool needs_stage1 = Actor::needs_stage1 || has_prior;
+  static constexpr bool needs_stage1 = Actor::reuses_low_level || has_prior;
   static constexpr int K = PolicySpec::latents;
   static constexpr Index d = static_cast<Index>(E::action_dim);
   using HighIgf = typename PolicySpec::high::igf;
@@ -194,6 +194,12 @@ class Stage2 {
   /// and the mean action with eval_deterministic).
   ReturnStats evaluate(std::int64_t episodes, Rng rng);
 
+  /// The run's final evaluation: eval_episodes episodes (or `episodes`) from the run's own
+  /// evaluation stream, so that a trainer restored from a run's checkpoint repeats its result.
+  ReturnStats final_evaluation(std::optional<std::int64_t> episodes = std::nullopt) {
+    return evaluate(episodes.value_or(config_.eval_episodes), Rng(config_.seed, 30));
+  }
+
   /// The final evaluation (eval_episodes episodes) and the run's counters and curve.
   Stage2Result result();
 
@@ -202,6 +208,9 @@ class Stage2 {
   /// Writes the trained modules into `dir`: pi_h.params (and pi_l.params or pi.params when the
   /// method trains them) and the four critics (critic.params).
   void save_checkpoint(const std::filesystem::path& dir);
+  /// Reads what save_checkpoint() wrote into a trainer of the same configuration (and stage-1
+  /// modules): the trained policy and critics, not the rest of the training state (load_state).
+  void load_checkpoint(const std::filesystem::path& dir);
 
   /// The whole training state (algo/training_state.hpp): every network (the frozen reused modules
   /// too, so that a resumed run does not depend on the stage-1 files staying the same), every

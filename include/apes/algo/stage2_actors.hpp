@@ -73,12 +73,41 @@ std::array<Real, E::action_dim> stored_target(const typename E::Action& a, doubl
 }
 }  // namespace actor_detail
 
+template <class E, class PolicySpec, class FlatSpec>
+class FlatActor;
+template <class E, class PolicySpec, class FlatSpec>
+class FrozenLowActor;
+template <class E, class PolicySpec, class FlatSpec>
+class HierarchicalActor;
+
+/// The tags a method names its shape with (methods/priors.hpp): the shape's flags, which its
+/// class takes from here, and the class.
+namespace actor {
+struct Flat {
+  static constexpr bool flat = true;
+  static constexpr bool reuses_low_level = false;
+  template <class E, class PolicySpec, class FlatSpec>
+  using type = FlatActor<E, PolicySpec, FlatSpec>;
+};
+struct FrozenLow {
+  static constexpr bool flat = false;
+  static constexpr bool reuses_low_level = true;
+  template <class E, class PolicySpec, class FlatSpec>
+  using type = FrozenLowActor<E, PolicySpec, FlatSpec>;
+};
+struct Hierarchical {
+  static constexpr bool flat = false;
+  static constexpr bool reuses_low_level = false;
+  template <class E, class PolicySpec, class FlatSpec>
+  using type = HierarchicalActor<E, PolicySpec, FlatSpec>;
+};
+}  // namespace actor
+
 /// What pi^H and pi^L share whichever of them is new: the mixture, its weights at the batch's
 /// rows (tape-free), acting, and the latent-weighted expectations.
 template <class E, class PolicySpec>
 class HierarchicalBase {
  public:
-  static constexpr bool flat = false;
   static constexpr int K = PolicySpec::latents;
   static constexpr int actions = K;  ///< actions per row an update evaluates Q at
   static constexpr Index d = static_cast<Index>(E::action_dim);
@@ -152,9 +181,9 @@ class FrozenLowActor : public HierarchicalBase<E, PolicySpec> {
  public:
   using Base::d;
   using Base::K;
-  static constexpr bool reuses_low_level = true;
-  /// Whether the shape needs a stage-1 run whatever the method's prior.
-  static constexpr bool needs_stage1 = true;
+  static constexpr bool flat = actor::FrozenLow::flat;
+  /// pi^L is stage 1's: the shape needs a stage-1 run whatever the method's prior.
+  static constexpr bool reuses_low_level = actor::FrozenLow::reuses_low_level;
 
   FrozenLowActor() = default;
   FrozenLowActor(const Stage2Config& config, const Stage1Modules* stage1, Rng& init,
@@ -192,6 +221,10 @@ class FrozenLowActor : public HierarchicalBase<E, PolicySpec> {
   void save_checkpoint(const std::filesystem::path& dir, const nlohmann::json& meta) {
     nn::save_parameters(dir / "pi_h.params", this->pi_.high().all_parameters(), meta);
   }
+  /// What save_checkpoint() wrote (pi^L came from stage 1 at construction).
+  void load_checkpoint(const std::filesystem::path& dir) {
+    nn::load_parameters(dir / "pi_h.params", this->pi_.high().all_parameters());
+  }
 
  private:
   MatrixR low_heads_;
@@ -207,8 +240,8 @@ class HierarchicalActor : public HierarchicalBase<E, PolicySpec> {
  public:
   using Base::d;
   using Base::K;
-  static constexpr bool reuses_low_level = false;
-  static constexpr bool needs_stage1 = false;
+  static constexpr bool flat = actor::Hierarchical::flat;
+  static constexpr bool reuses_low_level = actor::Hierarchical::reuses_low_level;
 
   HierarchicalActor() = default;
   HierarchicalActor(const Stage2Config& config, const Stage1Modules* stage1, Rng& init,
@@ -273,6 +306,10 @@ class HierarchicalActor : public HierarchicalBase<E, PolicySpec> {
     nn::save_parameters(dir / "pi_h.params", this->pi_.high().all_parameters(), meta);
     nn::save_parameters(dir / "pi_l.params", this->pi_.low().all_parameters(), meta);
   }
+  void load_checkpoint(const std::filesystem::path& dir) {
+    nn::load_parameters(dir / "pi_h.params", this->pi_.high().all_parameters());
+    nn::load_parameters(dir / "pi_l.params", this->pi_.low().all_parameters());
+  }
 
  private:
   MatrixR packed_, logit_row_;
@@ -282,9 +319,8 @@ class HierarchicalActor : public HierarchicalBase<E, PolicySpec> {
 template <class E, class PolicySpec, class FlatSpec>
 class FlatActor {
  public:
-  static constexpr bool flat = true;
-  static constexpr bool reuses_low_level = false;
-  static constexpr bool needs_stage1 = false;
+  static constexpr bool flat = actor::Flat::flat;
+  static constexpr bool reuses_low_level = actor::Flat::reuses_low_level;
   static constexpr int actions = 1;
   static constexpr Index d = static_cast<Index>(E::action_dim);
   using Net = FlatNet<FlatSpec, E, Real>;
@@ -365,33 +401,14 @@ class FlatActor {
   void save_checkpoint(const std::filesystem::path& dir, const nlohmann::json& meta) {
     nn::save_parameters(dir / "pi.params", pi_.all_parameters(), meta);
   }
+  void load_checkpoint(const std::filesystem::path& dir) {
+    nn::load_parameters(dir / "pi.params", pi_.all_parameters());
+  }
 
  private:
   Net pi_;
   MatrixR x1_;
   typename Net::Workspace ws_;
 };
-
-/// The tags a method names its shape with (methods/priors.hpp).
-namespace actor {
-struct Flat {
-  static constexpr bool flat = true;
-  static constexpr bool reuses_low_level = false;
-  template <class E, class PolicySpec, class FlatSpec>
-  using type = FlatActor<E, PolicySpec, FlatSpec>;
-};
-struct FrozenLow {
-  static constexpr bool flat = false;
-  static constexpr bool reuses_low_level = true;
-  template <class E, class PolicySpec, class FlatSpec>
-  using type = FrozenLowActor<E, PolicySpec, FlatSpec>;
-};
-struct Hierarchical {
-  static constexpr bool flat = false;
-  static constexpr bool reuses_low_level = false;
-  template <class E, class PolicySpec, class FlatSpec>
-  using type = HierarchicalActor<E, PolicySpec, FlatSpec>;
-};
-}  // namespace actor
 
 }  // namespace apes::algo

@@ -183,7 +183,7 @@ Stage2<E, PolicySpec, FlatSpec, M>::evaluate(std::int64_t episodes, Rng rng) {
 template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
 requires TaskEnvironment<E> && std::copy_constructible<E> Stage2Result
 Stage2<E, PolicySpec, FlatSpec, M>::result() {
-  const ReturnStats s = evaluate(config_.eval_episodes, Rng(config_.seed, 30));
+  const ReturnStats s = final_evaluation();
   Stage2Result r;
   r.return_mean = s.mean();
   r.return_std = s.stddev();
@@ -204,6 +204,13 @@ void Stage2<E, PolicySpec, FlatSpec, M>::save_checkpoint(const std::filesystem::
   const nlohmann::json meta = {{"stage", 2}, {"method", std::string(M::name)}};
   actor_.save_checkpoint(dir, meta);
   nn::save_parameters(dir / "critic.params", critic_parameters(), meta);
+}
+
+template <class E, class PolicySpec, class FlatSpec, Stage2Method M>
+requires TaskEnvironment<E> && std::copy_constructible<E>
+void Stage2<E, PolicySpec, FlatSpec, M>::load_checkpoint(const std::filesystem::path& dir) {
+  actor_.load_checkpoint(dir);
+  nn::load_parameters(dir / "critic.params", critic_parameters());
 }
 
 }  // namespace apes

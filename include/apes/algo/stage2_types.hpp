@@ -2,8 +2,6 @@
 // modules a method reuses (Stage1Modules), and what training reports (losses, progress, result).
 #pragma once
 
-#pragma once
-
 #include <concepts>
 #include <cstdint>
 #include <filesystem>
