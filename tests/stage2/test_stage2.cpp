@@ -160,7 +160,7 @@ TEST_CASE("CorridorMaze's presets end the return at the time limit, and Stack's 
   }
   CHECK(apes::paper::stage2_preset("quick", "sparse-2").env_steps == 150000);
   CHECK(apes::paper::stage2_preset("quick", "semi-sparse-4").env_steps == 150000);
-  CHECK(apes::paper::stage2_preset("quick", "blocks-4").env_steps == 40000);
+  CHECK(apes::paper::stage2_preset("quick", "blocks-4").env_steps == 150000);
 }
 
 TEST_CASE("the paper's task values apply beneath each preset's own choices") {
@@ -200,7 +200,7 @@ TEST_CASE("the paper's stage-1 presets: Stack's depth and episodes over Corridor
     CHECK(apes::paper::stage1_problem(apes::paper::stage1_preset(preset, "corridor"), "maze"));
   }
   CHECK(apes::paper::stage1_preset("paper", "stack").episodes == 17500);
-  CHECK(apes::paper::stage1_preset("quick", "stack").episodes == 2500);
+  CHECK(apes::paper::stage1_preset("quick", "stack").episodes == 7500);
   CHECK_THROWS_AS(apes::paper::stage1_preset("quick", "maze"), apes::Error);
 }
 

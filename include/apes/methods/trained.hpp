@@ -156,7 +156,6 @@ template <class E>
 class TrainedPolicy {
  public:
   virtual ~TrainedPolicy() = default;
-  TrainedPolicy() = default;
   TrainedPolicy(const TrainedPolicy&) = delete;
   TrainedPolicy& operator=(const TrainedPolicy&) = delete;
 

@@ -52,9 +52,11 @@ inline Stage1Config stage1_preset(std::string_view name, std::string_view env) {
       c.episodes = 17500;
       c.replay_capacity = 17500;
     } else if (name == "quick") {
-      // docs/stack.md: a quarter more episodes (of 35 steps; Bullet costs about 1 ms a step).
-      c.episodes = 2500;
-      c.replay_capacity = 2500;
+      // docs/stack.md, "The stage-1 clone per source task": at 2,500 episodes (4,936 updates)
+      // the deterministic clone solved 0-2 of the six source tasks a seed; at 7,500 (14,936
+      // updates, about 13 minutes of one core) it solves all six, as issue 30 section 2 asks.
+      c.episodes = 7500;
+      c.replay_capacity = 7500;
     } else {  // smoke: a Stack episode costs about 20 corridor episodes: fewer, for seconds
       c.episodes = 40;
       c.warmup_episodes = 8;
@@ -113,9 +115,9 @@ inline Stage2Config stage2_preset(std::string_view name, std::string_view task,
                                   bool with_prior = true) {
   Stage2Config c = apes::stage2_preset(name, task, stage2_task_values(task), with_prior);
   if (name == "quick" && task == "blocks-4") {
-    // docs/stack.md: four update rounds per 65-step episode (one every 16 env steps); one run
-    // is a few tens of minutes on one core.
-    c.env_steps = 40000;
+    // docs/stack.md: the paper's 1.5e5 env steps (issue 30 section 3), with four update rounds
+    // per 65-step episode (one every 16 env steps): about 5 minutes of one core a run.
+    c.env_steps = 150000;
     c.warmup_steps = 1300;
     c.update_every = 16;
     c.replay_capacity = 1000;
