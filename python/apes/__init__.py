@@ -349,7 +349,8 @@ def load_policy(path, from_=None):
     i draws from seed's stream i, so history 0 acts as a single history would); and
     `policy.evaluate()` repeats the run's final evaluation, a dict of return_mean, return_std,
     success_rate and eval_episodes as result.json reports them. A method that reuses stage 1's
-    modules reads them from the stage-1 run that run.json names, or from `from_` if it has moved
+    modules reads them from the stage-1 run that run.json names (a sweep's relative name is looked
+    up in the folders above the run), or from `from_` if it has moved
     (the fingerprint run.json recorded must match). A Stack run acts in the settings it was made
     with (run.json's env_settings)."""
     path = os.fspath(path)

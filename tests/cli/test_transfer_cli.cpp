@@ -202,6 +202,19 @@ TEST_CASE("methods::load_policy reads a finished run back: its final evaluation 
         read_json(dir / "apes" / "result.json").at("return_mean").get<double>());
   std::ofstream(moved / "checkpoint" / "pi_l.params", std::ios::binary) << "other modules";
   CHECK_THROWS_WITH(load(elsewhere), Catch::Contains("run.json's from_checkpoint"));
+  // A sweep's layout: run.json names its stage-1 run relative to the sweep's folder, which is
+  // found above the run wherever the folder is now.
+  const auto sweep = dir / "moved-sweep";
+  fs::create_directories(sweep / "runs");
+  fs::copy(transfer_bc_run(), sweep / "bc", fs::copy_options::recursive);
+  fs::copy(dir / "apes", sweep / "runs" / "apes", fs::copy_options::recursive);
+  auto info = read_json(sweep / "runs" / "apes" / "run.json");
+  info["from"] = "bc";
+  std::ofstream(sweep / "runs" / "apes" / "run.json") << info.dump();
+  const auto in_sweep = apes::methods::Stage2Run::read(sweep / "runs" / "apes", "corridor");
+  CHECK(in_sweep.from == fs::absolute(sweep) / "bc");
+  CHECK(load(in_sweep)->final_evaluation().mean() ==
+        read_json(dir / "apes" / "result.json").at("return_mean").get<double>());
   const auto nowhere = apes::methods::Stage2Run::read(dir / "apes", "corridor", dir / "none");
   CHECK_THROWS_WITH(load(nowhere), Catch::Contains("is not there"));
   fs::remove_all(dir);

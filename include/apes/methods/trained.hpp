@@ -11,8 +11,9 @@
 //
 // A run folder is what `apes bc` / `apes transfer` (or a sweep) writes: config.json, run.json
 // (stage 2: method, env, task, from, from_checkpoint) and checkpoint/. A stage-2 run that reuses
-// stage-1 modules (a prior or pi^L) reads them from the stage-1 run run.json names, or from where
-// it has moved; its fingerprint must be the one the run recorded. Every problem throws
+// stage-1 modules (a prior or pi^L) reads them from the stage-1 run run.json names (a sweep's
+// relative name found above the run, wherever the sweep's folder now is), or from where it has
+// moved; its fingerprint must be the one the run recorded. Every problem throws
 // apes::Error naming the file or folder.
 #pragma once
 
@@ -120,8 +121,24 @@ struct Stage2RunOf {
           needs_stage1_v<typename decltype(tag)::type> || r.config.pretrained_high_level;
     });
     if (r.needs_stage1)
-      r.from = from.empty() ? std::filesystem::path(r.info.value("from", std::string())) : from;
+      r.from = from.empty() ? recorded_from(dir, r.info.value("from", std::string())) : from;
     return r;
+  }
+
+  /// run.json's "from" as a folder: as written when it holds a checkpoint from here; a relative
+  /// one (a sweep's: relative to the sweep's folder, where its runs ran) found under the nearest
+  /// folder above the run that holds it; else as written (the trainer then says it is not there).
+  static std::filesystem::path recorded_from(const std::filesystem::path& dir,
+                                             const std::filesystem::path& from) {
+    namespace fs = std::filesystem;
+    if (from.empty() || from.is_absolute() || fs::is_directory(from / "checkpoint")) return from;
+    std::error_code ec;
+    fs::path up = fs::absolute(dir, ec);
+    for (; !ec && !up.empty(); up = up.parent_path()) {
+      if (fs::is_directory(up / from / "checkpoint")) return up / from;
+      if (up == up.parent_path()) break;
+    }
+    return from;
   }
 
   /// Calls f(std::type_identity<Stage2 trainer type>{}, modules) for the run's method on E with
