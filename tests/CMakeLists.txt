@@ -131,6 +131,8 @@ if(EXISTS /usr/bin/python3)
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/test_report.py)
   add_test(NAME "tools: paper_protocol.py picks alpha_m and the stage-1 seed by the declared rule"
     COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/test_paper_protocol.py)
+  add_test(NAME "tools: stack_episodes.py says where Stack episodes stop and what became of the next block"
+    COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/tools/test_stack_episodes.py)
 endif()
 
 # The numerical fingerprint (tools/fingerprint.py): short runs of both stages on CorridorMaze, stage 1

@@ -97,8 +97,10 @@ def main():
     ax.set_box_aspect((1, 1, 0.85))
     ax.view_init(elev=args.elev, azim=args.azim)
     outcome = "success" if doc.get("success") else "failure"
-    ax.set_title(f"Stack {doc.get('task', '?')}, expert (noise std {doc.get('expert_noise', '?')}),"
-                 f" seed {doc.get('seed', '?')}: return {doc.get('return', 0):g} in "
+    policy = doc.get("policy")  # `apes render --policy`: a trained stage-2 policy
+    actor = (f"{policy.get('method', '?')} after {policy.get('env_steps', '?')} env steps"
+             if policy else f"expert (noise std {doc.get('expert_noise', '?')})")
+    ax.set_title(f"Stack {doc.get('task', '?')}, {actor}, seed {doc.get('seed', '?')}: return {doc.get('return', 0):g} in "
                  f"{doc.get('length', len(steps) - 1)} steps ({outcome})", fontsize=9)
     ax.legend(loc="upper left", fontsize=7.5, framealpha=0.85)
     fig.tight_layout()

@@ -405,21 +405,9 @@ void draw_episode(Stack& env, const RenderOptions& o, nlohmann::json about, Next
               env.success() ? "yes" : "no", env.time());
 }
 
-/// The settings a stage-2 run recorded (run.json's env_settings, when it was given any), as
-/// --env-set items.
-std::vector<std::string> recorded_env_sets(const nlohmann::json& run) {
-  std::vector<std::string> sets;
-  if (!run.contains("env_settings")) return sets;
-  const nlohmann::json& e = run.at("env_settings");
-  for (const auto& k : stack::kSettings)
-    if (e.contains(std::string(k.name)))
-      sets.push_back(std::string(k.name) + "=" + e.at(std::string(k.name)).dump());
-  return sets;
-}
-
-/// --policy RUNDIR: a stage-2 run's policy as its training state holds it (the run's last state:
-/// at its end for a finished run), acting on the run's task with its environment settings, sampled
-/// actions or (the run's eval_deterministic) argmax z and mean actions.
+/// --policy RUNDIR: a stage-2 run's policy (a finished run's final modules, checkpoint/; an
+/// unfinished run's last training state, state/), acting on the run's task with its environment
+/// settings, sampled actions or (the run's eval_deterministic) argmax z and mean actions.
 int render_policy(const RenderOptions& o) {
   const std::filesystem::path run_dir(o.policy);
   methods::Stage2Run run;
@@ -434,10 +422,16 @@ int render_policy(const RenderOptions& o) {
                      o.task);
   if (!run.needs_stage1 && !o.from.empty())
     throw UsageError("--from: method " + run.method + " reuses no stage-1 modules; leave it out");
-  if (!std::filesystem::is_directory(run_dir / kStateFolder))
-    throw UsageError("--policy: the run has no training state (" +
-                     (run_dir / kStateFolder).string() +
-                     "): it was made with checkpoint_every 0, or its files were removed");
+  // A finished run's final modules (checkpoint/, what its result.json evaluated); else the last
+  // training state of a run that has not finished.
+  const bool finished = std::filesystem::is_directory(run_dir / "checkpoint") &&
+                        std::filesystem::exists(run_dir / "result.json");
+  if (!finished && !std::filesystem::is_directory(run_dir / kStateFolder))
+    throw UsageError(
+        "--policy: the run has neither its final modules (" + (run_dir / "checkpoint").string() +
+        " with result.json) nor a training state (" + (run_dir / kStateFolder).string() +
+        "): it has not finished and was made with checkpoint_every 0, or its files "
+        "were removed");
   // Nobody writes the run (or its stage-1 run) while its files are read.
   const FolderLock lock = FolderLock::shared(
       run_dir, kRunLockFile, "--policy: an apes process is writing this run; wait for it to end");
@@ -446,14 +440,28 @@ int render_policy(const RenderOptions& o) {
     from_lock = FolderLock::shared(run.from, kRunLockFile,
                                    "--policy: an apes process is writing the run's stage-1 run; "
                                    "wait for it to end");
-  const Stack environment = EnvironmentSettings<Stack>::make(recorded_env_sets(run.info), o.env);
+  stack::StackConfig settings;
+  try {
+    settings = stack::config_from_json(run.info, run_dir);
+  } catch (const Error& e) {
+    throw UsageError(std::string("--policy: ") + e.what());
+  }
+  const Stack environment(Stack::source_tasks()[0], settings);
   const auto draw = [&](auto type, const Stage1Modules* modules) {
     typename decltype(type)::type trainer(cfg, Stack::transfer_task(cfg.task), modules,
                                           environment);
+    std::int64_t env_steps = 0;
     try {
-      trainer.load_state(open_state(run_dir, transfer_detail::state_kind(o.env)));
+      if (finished) {
+        trainer.load_checkpoint(run_dir / "checkpoint");
+        env_steps = io::read_json(run_dir / "result.json").at("env_steps").get<std::int64_t>();
+      } else {
+        trainer.load_state(open_state(run_dir, transfer_detail::state_kind(o.env)));
+        env_steps = trainer.env_steps();
+      }
     } catch (const std::exception& e) {
-      throw UsageError(std::string("--policy: cannot load the training state: ") + e.what());
+      throw UsageError(std::string("--policy: cannot load the ") +
+                       (finished ? "run's final modules: " : "training state: ") + e.what());
     }
     data::Episode<Stack> ep;
     Rng rng(o.seed);
@@ -461,7 +469,8 @@ int render_policy(const RenderOptions& o) {
     nlohmann::json about = {{"policy",
                              {{"run", o.policy},
                               {"method", run.method},
-                              {"env_steps", trainer.env_steps()},
+                              {"env_steps", env_steps},
+                              {"modules", finished ? "checkpoint" : "state"},
                               {"deterministic", cfg.eval_deterministic}}}};
     draw_episode(
         env, o, std::move(about), [&] { return trainer.action(ep, cfg.eval_deterministic, rng); },
@@ -472,12 +481,13 @@ int render_policy(const RenderOptions& o) {
         false);
   };
   try {
-    run.with_trainer<Stack, paper::kStackDepth>(kStackName, draw);
+    run.with_trainer<Stack, paper::kStackDepth>(
+        kStackName, draw,
+        o.from.empty() ? "give where it is now with --from BCDIR" : "check --from");
   } catch (const UsageError&) {
     throw;
   } catch (const Error& e) {
-    throw UsageError(std::string("--policy: ") + e.what() +
-                     (run.needs_stage1 && o.from.empty() ? " (--from BCDIR)" : ""));
+    throw UsageError(std::string("--policy: ") + e.what());
   }
   return 0;
 }
@@ -520,8 +530,9 @@ void setup_render(CLI::App& app, Outcome& outcome) {
       ->check(CLI::Range(16, 4096))
       ->capture_default_str();
   cmd->add_option("--policy", opt->policy,
-                  "Draw the trained policy of this stage-2 run on stack (its training state) "
-                  "instead of the expert, on the run's task and settings");
+                  "Draw the trained policy of this stage-2 run on stack (a finished run's final "
+                  "modules, else its last training state) instead of the expert, on the run's "
+                  "task and settings");
   cmd->add_option("--from", opt->from,
                   "With --policy: the run's stage-1 run, if it is no longer where run.json says "
                   "(its checkpoint must be the one the run was trained from)");

@@ -238,7 +238,7 @@ typename E::Task task_of(const std::string& task, const char* label) {
 
 /// The environment a run was made with (run.json's env_settings; E's defaults without them).
 template <class E>
-E environment_of(const nlohmann::json&) {
+E environment_of(const apes::methods::Stage2Run&) {
   return E();
 }
 
@@ -261,14 +261,8 @@ apes::stack::StackConfig stack_config(const py::kwargs& settings) {
 }
 
 template <>
-Stack environment_of<Stack>(const nlohmann::json& run) {
-  apes::stack::StackConfig c{};
-  if (run.contains("env_settings"))
-    for (const auto& [key, value] : run.at("env_settings").items())
-      if (const auto* s = apes::stack::find_setting(key))
-        if (auto problem = apes::stack::set(c, *s, value.get<double>()))
-          throw py::value_error("run.json's env_settings: " + *problem);
-  return Stack(Stack::source_tasks()[0], c);
+Stack environment_of<Stack>(const apes::methods::Stage2Run& run) {
+  return Stack(Stack::source_tasks()[0], apes::stack::config_from_json(run.info, run.dir));
 }
 #endif
 
@@ -280,7 +274,8 @@ class PyPolicy {
   PyPolicy(const std::string& run_dir, const std::string& from_dir, const std::string& env) {
     namespace m = apes::methods;
     const m::Stage2Run run = m::Stage2Run::read(run_dir, env, from_dir);
-    policy_ = m::load_policy<E, D>(run, env, environment_of<E>(run.info));
+    policy_ = m::load_policy<E, D>(run, env, environment_of<E>(run),
+                                   "give where it is now: load_policy(run, from_=BCDIR)");
     // The task's features and id, as every episode of the run's task carries them.
     apes::Rng rng(0);
     policy_->begin_episode(proto_, rng);

@@ -74,7 +74,7 @@ def test_a_moved_stage_1_run_is_found_through_from_and_checked(runs, tmp_path):
     shutil.copytree(out["apes-h1"].path, run)
     info = (run / "run.json").read_text().replace(stage1.path, "/nowhere/bc")
     (run / "run.json").write_text(info)
-    with pytest.raises(ValueError, match="is not there"):
+    with pytest.raises(ValueError, match=r"is not there; give where it is now: load_policy\(run, from_=BCDIR\)"):
         apes.load_policy(run)
     policy = apes.load_policy(run, from_=moved)
     assert policy.evaluate()["return_mean"] == pytest.approx(

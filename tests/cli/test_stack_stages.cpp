@@ -131,6 +131,31 @@ TEST_CASE(
   CHECK(traj.at("task") == "blocks-4");
   CHECK(traj.at("steps").size() >= 2);
   CHECK(traj == read_json(pics / "b" / "trajectory.json"));
+  CHECK(traj.at("policy").at("modules") == "checkpoint");
+  CHECK(traj.at("policy").at("env_steps") == read_json(t / "result.json").at("env_steps"));
+  // A run that has not finished (no result.json) is drawn from its last training state: at the
+  // end of training, the same policy as the final modules, so the same episode.
+  const auto unfinished = stack_stages_scratch("render-unfinished");
+  fs::copy(t, unfinished, fs::copy_options::recursive);
+  fs::remove(unfinished / "result.json");
+  const auto u = cli("render --env stack --width 64 --height 48 --seed 3 --policy " +
+                     quoted(unfinished) + " --out " + quoted(pics / "u"));
+  INFO(u.out);
+  REQUIRE(u.code == 0);
+  auto from_state = read_json(pics / "u" / "trajectory.json");
+  CHECK(from_state.at("policy").at("modules") == "state");
+  CHECK(from_state.at("policy").at("env_steps") == traj.at("policy").at("env_steps"));
+  from_state.erase("policy");
+  auto from_checkpoint = traj;
+  from_checkpoint.erase("policy");
+  CHECK(from_state == from_checkpoint);
+  // Neither final modules nor a training state: refused by name.
+  fs::remove_all(unfinished / "state");
+  const auto neither =
+      cli("render --env stack --policy " + quoted(unfinished) + " --out " + quoted(pics / "c"));
+  CHECK(neither.code == 2);
+  CHECK(has(neither.out, "nor a training state"));
+  fs::remove_all(unfinished);
   const auto not_stage2 = cli("render --env stack --policy " + quoted(stack_stages_bc_run()) +
                               " --out " + quoted(pics / "c"));
   CHECK(not_stage2.code == 2);
@@ -205,10 +230,17 @@ TEST_CASE("apes run --env stack does both stages on blocks-4 beside the paper's 
   INFO(pic.out);
   CHECK(pic.code == 0);
   CHECK(read_json(dir / "pic" / "trajectory.json").at("expert_noise").get<double>() == 0.05);
+  fs::rename(dir / "bc", dir / "bc-moved");
+  const auto lost = cli("render --env stack --width 32 --height 24 --policy " +
+                        quoted(dir / "apes") + " --out " + quoted(dir / "pic2"));
+  CHECK(lost.code == 2);
+  CHECK(has(lost.out, "is not there; give where it is now with --from BCDIR"));
+  CHECK(!fs::exists(dir / "pic2" / "trajectory.json"));
   const auto moved =
       cli("render --env stack --width 32 --height 24 --policy " + quoted(dir / "apes") +
-          " --from " + quoted(dir / "bc") + " --out " + quoted(dir / "pic2"));
+          " --from " + quoted(dir / "bc-moved") + " --out " + quoted(dir / "pic2"));
   CHECK(moved.code == 0);
+  fs::rename(dir / "bc-moved", dir / "bc");
   const auto wrong_from = cli("render --env stack --policy " + quoted(dir / "apes") + " --from " +
                               quoted(stack_stages_bc_run()) + " --out " + quoted(dir / "pic3"));
   CHECK(wrong_from.code == 2);

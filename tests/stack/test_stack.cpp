@@ -240,11 +240,9 @@ TEST_CASE("stack failure landing: on a level, off the tower inside the tube, or 
   CHECK(landing(btVector3(0.01f, -0.01f, static_cast<btScalar>(h)), c) == Failure::none);
   CHECK(landing(btVector3(0, 0, static_cast<btScalar>(5 * h + 0.01)), c) == Failure::none);
   // Wedged tilted 2 cm above the pad block's top: inside the tube, on no level.
-  CHECK(landing(btVector3(0, 0.01f, static_cast<btScalar>(3 * h + 0.02)), c) ==
-        Failure::off_tower);
+  CHECK(landing(btVector3(0, 0.01f, static_cast<btScalar>(3 * h + 0.02)), c) == Failure::off_tower);
   // On the rim, beside the tube, off the table.
-  CHECK(landing(btVector3(0, 0.042f, 0.2f + static_cast<btScalar>(h)), c) ==
-        Failure::missed_tube);
+  CHECK(landing(btVector3(0, 0.042f, 0.2f + static_cast<btScalar>(h)), c) == Failure::missed_tube);
   CHECK(landing(btVector3(0.09f, 0, static_cast<btScalar>(h)), c) == Failure::missed_tube);
   CHECK(apes::stack::failure_name(Failure::knocked_over) == "knocked_over");
 }
@@ -307,4 +305,37 @@ TEST_CASE("stack expert at the paper's gain: a fixed-seed sample meets its measu
   CHECK(apes::stack::StackConfig{}.expert_gain == 21);
   CHECK(successes(Stack::transfer_task("blocks-4"), 0.07, 30) >= 26);
   CHECK(successes(Stack::source_tasks()[0], 0.1, 30) >= 27);
+}
+
+TEST_CASE("stack settings a run recorded are read back as they were set, or refused by name") {
+  namespace s = apes::stack;
+  s::StackConfig c{};
+  REQUIRE(!s::set(c, *s::find_setting("expert_noise"), 0.05));
+  REQUIRE(!s::set(c, *s::find_setting("substeps"), 12));
+  const nlohmann::json run = {{"method", "apes"}, {"env_settings", s::settings_json(c)}};
+  const s::StackConfig back = s::config_from_json(run, "runs/apes");
+  CHECK(back.expert_noise == 0.05);
+  CHECK(back.substeps == 12);
+  CHECK(s::settings_json(back) == s::settings_json(c));
+  // A run made on the defaults records none.
+  CHECK(s::settings_json(s::config_from_json({{"method", "apes"}}, "runs/apes")) ==
+        s::settings_json(s::StackConfig{}));
+  const auto refused = [&](const char* key, const nlohmann::json& value) {
+    nlohmann::json bad = run;
+    bad["env_settings"][key] = value;
+    return bad;
+  };
+  using Catch::Contains;
+  CHECK_THROWS_WITH(
+      s::config_from_json(refused("grip", 1), "runs/apes"),
+      Contains("runs/apes/run.json: env_settings") && Contains("no Stack setting 'grip'"));
+  CHECK_THROWS_WITH(s::config_from_json(refused("expert_noise", -1), "r"),
+                    Contains("expert_noise must be at least 0"));
+  CHECK_THROWS_WITH(s::config_from_json(refused("substeps", 2.5), "r"),
+                    Contains("substeps must be a whole number"));
+  CHECK_THROWS_WITH(s::config_from_json(refused("friction", "high"), "r"),
+                    Contains("friction must be a number"));
+  CHECK_THROWS_WITH(s::config_from_json(refused("block_masses", {1, 1, 1, 1}), "r"),
+                    Contains("differ from this build's fixed"));
+  CHECK_THROWS_WITH(s::config_from_json({{"env_settings", 3}}, "r"), Contains("must be an object"));
 }

@@ -47,10 +47,13 @@
 namespace apes::methods {
 
 /// The modules of the finished stage-1 run in `dir`: its checkpoint and the sizes its config.json
-/// gives. The run must have been made on environment `env` (its result.json says).
-inline Stage1Modules stage1_modules(const std::filesystem::path& dir, std::string_view env) {
+/// gives. The run must have been made on environment `env` (its result.json says). `missing`, when
+/// given, is the message for a `dir` that is not there (what the caller's user should do).
+inline Stage1Modules stage1_modules(const std::filesystem::path& dir, std::string_view env,
+                                    std::string_view missing = {}) {
   if (!std::filesystem::is_directory(dir))
-    throw Error(dir.string() + ": no such stage-1 run directory");
+    throw Error(missing.empty() ? dir.string() + ": no such stage-1 run directory"
+                                : std::string(missing));
   for (const char* f : {"config.json", "result.json", "checkpoint/pi_l.params"})
     if (!std::filesystem::exists(dir / f))
       throw Error(dir.string() + " is not a finished stage-1 run: " + f +
@@ -141,23 +144,26 @@ struct Stage2RunOf {
     return from;
   }
 
+  /// How a user gives where a moved stage-1 run is now, by default.
+  static constexpr std::string_view kWhereNow = "give where it is now (run.json's from)";
+
   /// Calls f(std::type_identity<Stage2 trainer type>{}, modules) for the run's method on E with
   /// pi^H's history depth D; `modules` is the stage-1 run's (checked against run.json's
   /// fingerprint) or null. The trainer f builds from them is the run's: T(config,
   /// E::transfer_task(config.task), modules, environment), ready for load_checkpoint() (its
-  /// final modules) or load_state() (its last training state).
+  /// final modules) or load_state() (its last training state). `where_now` ends the message for a
+  /// stage-1 run that is not where the run says: how the caller's user gives where it is now.
   template <class E, std::size_t D, class F>
-  void with_trainer(std::string_view env, F&& f) const {
+  void with_trainer(std::string_view env, F&& f, std::string_view where_now = kWhereNow) const {
     with_method(Methods{}, method, [&](auto tag) {
       using M = typename decltype(tag)::type;
       if (!needs_stage1) {
         f(std::type_identity<Transfer<E, M, D>>{}, static_cast<const Stage1Modules*>(nullptr));
         return;
       }
-      if (!std::filesystem::is_directory(from / "checkpoint"))
-        throw Error("the run's stage-1 run " + from.string() +
-                    " is not there; give where it is now (run.json's from)");
-      const Stage1Modules modules = stage1_modules(from, env);
+      const Stage1Modules modules = stage1_modules(
+          from, env,
+          "the run's stage-1 run " + from.string() + " is not there; " + std::string(where_now));
       if (stage1_fingerprint(from) != info.value("from_checkpoint", std::string()))
         throw Error("the stage-1 checkpoint in " + from.string() +
                     " is not the one the run was trained from (run.json's from_checkpoint)");
@@ -227,16 +233,21 @@ class PolicyOf final : public TrainedPolicy<E> {
 /// The trained policy of a finished stage-2 run on E (pi^H's history depth D; env names E in
 /// run.json): its checkpoint/ over the modules its stage-1 run holds. `environment` carries the
 /// settings the run was made with (E's defaults if none).
+/// `where_now`: as with_trainer's.
 template <class E, std::size_t D>
 std::unique_ptr<TrainedPolicy<E>> load_policy(const Stage2Run& run, std::string_view env,
-                                              const E& environment = E()) {
+                                              const E& environment = E(),
+                                              std::string_view where_now = Stage2Run::kWhereNow) {
   if (!std::filesystem::is_directory(run.dir / "checkpoint"))
     throw Error((run.dir / "checkpoint").string() + " is missing: the run has not finished");
   std::unique_ptr<TrainedPolicy<E>> out;
-  run.template with_trainer<E, D>(env, [&](auto type, const Stage1Modules* modules) {
-    using T = typename decltype(type)::type;
-    out = std::make_unique<trained_detail::PolicyOf<E, T>>(run, modules, environment);
-  });
+  run.template with_trainer<E, D>(
+      env,
+      [&](auto type, const Stage1Modules* modules) {
+        using T = typename decltype(type)::type;
+        out = std::make_unique<trained_detail::PolicyOf<E, T>>(run, modules, environment);
+      },
+      where_now);
   return out;
 }
 

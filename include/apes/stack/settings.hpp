@@ -6,11 +6,13 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <string_view>
 
+#include "apes/core/error.hpp"
 #include "apes/stack/scene.hpp"
 
 namespace apes::stack {
@@ -63,6 +65,33 @@ inline std::optional<std::string> set(StackConfig& c, const Setting& s, double v
   if (s.real) c.*(s.real) = v;
   if (s.whole) c.*(s.whole) = static_cast<int>(v);
   return std::nullopt;
+}
+
+/// The settings a run recorded: its run.json's "env_settings" (settings_json's object), read
+/// back as `set` checks them; StackConfig's defaults when the run has none (it ran on them).
+/// `run_dir` names the run in the messages.
+inline StackConfig config_from_json(const nlohmann::json& run,
+                                    const std::filesystem::path& run_dir) {
+  StackConfig c{};
+  if (!run.is_object() || !run.contains("env_settings")) return c;
+  const std::string where = (run_dir / "run.json").string() + ": env_settings";
+  const nlohmann::json& e = run.at("env_settings");
+  if (!e.is_object()) throw Error("must be an object of settings", where);
+  for (const auto& [key, value] : e.items()) {
+    if (key == "block_masses") {
+      if (value != nlohmann::json(kBlockMass))
+        throw Error("block_masses " + value.dump() + " differ from this build's fixed " +
+                        nlohmann::json(kBlockMass).dump(),
+                    where);
+      continue;
+    }
+    const Setting* s = find_setting(key);
+    if (s == nullptr)
+      throw Error("no Stack setting '" + key + "'; valid settings: " + setting_names(), where);
+    if (!value.is_number()) throw Error(key + " must be a number, not " + value.dump(), where);
+    if (auto problem = set(c, *s, value.get<double>())) throw Error(*problem, where);
+  }
+  return c;
 }
 
 /// Every setting of `c` by name (sorted by key), with the fixed block masses.
