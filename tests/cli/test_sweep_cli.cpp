@@ -111,7 +111,8 @@ TEST_CASE("apes sweep runs every run of a spec and shares one stage-1 run per se
 
   // The same commands typed by hand give the same results, bit for bit.
   const fs::path by_hand = sweep_scratch("by-hand");
-  REQUIRE(cli("bc --env corridor --preset smoke --seed 0 --out " + quoted(by_hand / "bc")).code == 0);
+  REQUIRE(cli("bc --env corridor --preset smoke --seed 0 --out " + quoted(by_hand / "bc")).code ==
+          0);
   CHECK(without_wall_clock(read_json(by_hand / "bc/result.json")) ==
         without_wall_clock(read_json(d / "bc/corridor/seed-0/result.json")));
   REQUIRE(cli("transfer --env corridor --task sparse-2 --method apes --preset smoke --seed 0 "
@@ -253,6 +254,9 @@ TEST_CASE("apes sweep reports a failed run, skips the runs that need it and exit
   INFO(r.out);
   CHECK(r.code == 1);
   CHECK(has(r.out, "FAILED  bc/corridor/seed-0"));
+  // The run's own error line, not CLI11's "Run with --help" after it.
+  CHECK(!has(r.out, "seed-0: Run with --help"));
+  CHECK(has(r.out, "FAILED  bc/corridor/seed-0: apes bc: error:"));
   CHECK(has(r.out,
             "skipped  corridor/sparse-2/apes/seed-0: its stage-1 run bc/corridor/seed-0 "
             "failed"));
@@ -444,8 +448,8 @@ TEST_CASE("apes sweep under mpirun -n 2 gives the results of the same sweep with
   // Loopback only; as root (CI) OpenMPI wants to be told; two ranks on however many cores.
   std::string cmd = std::string("OMP_NUM_THREADS=1 '") + APES_MPIEXEC + "' -n 2 --oversubscribe " +
                     (getuid() == 0 ? "--allow-run-as-root " : "") + "--mca btl self,tcp " +
-                    "--mca btl_tcp_if_include lo '" + APES_CLI + "' sweep " + quoted(spec) + " --out " +
-                    quoted(d) + " 2>&1";
+                    "--mca btl_tcp_if_include lo '" + APES_CLI + "' sweep " + quoted(spec) +
+                    " --out " + quoted(d) + " 2>&1";
   FILE* p = popen(cmd.c_str(), "r");
   REQUIRE(p != nullptr);
   std::string out;

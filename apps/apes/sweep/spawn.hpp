@@ -58,15 +58,20 @@ inline std::string log_name(const std::string& id) {
   return "logs/" + s + ".log";
 }
 
-/// The last non-empty line of a log (a failed run's error message), at most 300 characters.
-inline std::string last_line(const fs::path& log) {
+/// A failed run's error message from its log: the last line that says "error:" (the command's
+/// own message; a usage error is followed by CLI11's "Run with --help ..." line), else the last
+/// non-empty line; at most 300 characters.
+inline std::string failure_message(const fs::path& log) {
   std::ifstream in(log);
-  std::string line, last;
+  std::string line, last, error;
   while (std::getline(in, line)) {
     if (const auto p = line.find_last_of('\r'); p != std::string::npos) line.erase(0, p + 1);
-    if (line.find_first_not_of(" \t") != std::string::npos) last = line;
+    if (line.find_first_not_of(" \t") == std::string::npos) continue;
+    last = line;
+    if (line.find("error:") != std::string::npos) error = line;
   }
-  return last.size() > 300 ? last.substr(0, 300) + "..." : last;
+  const std::string& out = error.empty() ? last : error;
+  return out.size() > 300 ? out.substr(0, 300) + "..." : out;
 }
 
 /// Starts `exe args` in `cwd` with stdout and stderr appended to `log`; it dies with this process.

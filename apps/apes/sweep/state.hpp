@@ -111,7 +111,7 @@ class Sweep {
     } else {
       r.status = Status::failed;
       r.message =
-          code == 0 ? "exited 0 without result.json" : last_line(dir_ / log_name(r.plan.id));
+          code == 0 ? "exited 0 without result.json" : failure_message(dir_ / log_name(r.plan.id));
     }
     if (r.status == Status::done && !r.was_finished) progress_.record(r.plan, seconds);
     progress_.event(
