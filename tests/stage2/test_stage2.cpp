@@ -150,14 +150,13 @@ TEST_CASE("bootstrap_time_limit = false changes the critic's targets at time-lim
   CHECK(with != without);
 }
 
-TEST_CASE("CorridorMaze's presets end the return at the time limit, and Stack's bootstrap there") {
+TEST_CASE("every task's presets end the return at the time limit, without a bootstrap") {
   // docs/deviations.md: without the bootstrap APES reaches the paper's returns on CorridorMaze at
-  // its env-step budget, which the quick preset now gives every method.
-  for (const char* preset : {"paper", "quick", "smoke"}) {
-    for (const char* task : {"sparse-2", "semi-sparse-4"})
+  // its env-step budget, which the quick preset now gives every method; on Stack it returned more
+  // than with it by the declared rule's margin (docs/stack.md, "The time-limit bootstrap").
+  for (const char* preset : {"paper", "quick", "smoke"})
+    for (const char* task : {"sparse-2", "semi-sparse-4", "blocks-4"})
       CHECK_FALSE(apes::paper::stage2_preset(preset, task).bootstrap_time_limit);
-    CHECK(apes::paper::stage2_preset(preset, "blocks-4").bootstrap_time_limit);
-  }
   CHECK(apes::paper::stage2_preset("quick", "sparse-2").env_steps == 150000);
   CHECK(apes::paper::stage2_preset("quick", "semi-sparse-4").env_steps == 150000);
   CHECK(apes::paper::stage2_preset("quick", "blocks-4").env_steps == 150000);

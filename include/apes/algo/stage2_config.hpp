@@ -69,7 +69,7 @@ struct Stage2Config {
   double action_clip = 0.999;          // |a| clip of stored actions before atanh
   bool bootstrap_time_limit = false;   // true: a time-limit end bootstraps from V(x_L) (issue 5,
                                        // DESIGN.md); false: it ends the return like a terminal
-                                       // state, CorridorMaze's default (docs/deviations.md)
+                                       // state, every preset's default (docs/deviations.md)
 
   // --- evaluation and output ------------------------------------------------------------------
   std::int64_t eval_every = 5000;    // env steps between learning-curve evaluations

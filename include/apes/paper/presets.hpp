@@ -102,7 +102,6 @@ inline Stage2TaskValues stage2_task_values(std::string_view task) {
     v.q_lr = 3e-5;
     v.beta_0 = 5e-2;
     v.beta_u = 5e-4;
-    v.bootstrap_time_limit = true;  // Stack's runs were measured with it (docs/deviations.md)
   }
   return v;
 }
