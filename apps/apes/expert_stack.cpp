@@ -12,7 +12,7 @@ int evaluate_stack_expert(const ExpertOptions& o) {
   check_stack_task_names();
   stack::StackConfig config;
   if (o.noise) config.expert_noise = *o.noise;
-  stack::Stack env(stack::Stack::source_tasks()[0], config);
+  stack::Stack env(config);
   return evaluate_expert(env, o);
 }
 

@@ -42,7 +42,7 @@ struct EnvironmentSettings<stack::Stack> {
     return c;
   }
   static stack::Stack make(const std::vector<std::string>& sets, std::string_view) {
-    return stack::Stack(stack::Stack::source_tasks()[0], config(sets));
+    return stack::Stack(config(sets));
   }
   static nlohmann::json json(const stack::Stack& env) { return stack::settings_json(env.config()); }
 };

@@ -262,7 +262,7 @@ apes::stack::StackConfig stack_config(const py::kwargs& settings) {
 
 template <>
 Stack environment_of<Stack>(const apes::methods::Stage2Run& run) {
-  return Stack(Stack::source_tasks()[0], apes::stack::config_from_json(run.info, run.dir));
+  return Stack(apes::stack::config_from_json(run.info, run.dir));
 }
 #endif
 

@@ -112,6 +112,9 @@ class Stack {
 
   // --- construction -------------------------------------------------------------------------
   Stack() : Stack(source_tasks()[0]) {}
+  /// On the first source task with these settings: the trainers and the commands set the task
+  /// they need (a run's settings come back through stack::config_from_json).
+  explicit Stack(const StackConfig& config) : Stack(source_tasks()[0], config) {}
   explicit Stack(const Task& task, StackConfig config = {}) : config_(config) { set_task(task); }
   Stack(const Stack& o) : Stack(o.task_, o.config_) {}
   Stack& operator=(const Stack& o) {
