@@ -19,7 +19,9 @@ trained policy's) in each folder given, and prints:
       "pushed, not lifted"    it moved more than 1 cm on the table without rising,
       "not reached"           it stayed where it was: the gripper never closed on it,
     with the steps that were left after the last placement (the time limit minus its step) and
-    the gripper's closest horizontal approach to the block in them.
+    the gripper's closest horizontal approach to the block in them; and, where the fingers held
+    another block instead (closed on a block's width, within 2 cm of it), which one, for the
+    most steps.
 Needs only python3.
 """
 import argparse
@@ -31,6 +33,18 @@ import sys
 
 LIFTED_Z = 0.06  # a block's centre above this has left the table (its half extent is 2.5 cm)
 MOVED = 0.01  # a block displaced more than this on the table was pushed
+HELD_FINGER = (0.015, 0.035)  # each finger's opening (m) when it has closed on a 5 cm block
+HELD_NEAR = 0.02  # the gripper within this of a block's centre, horizontally, and 3 cm in height
+
+
+def held(s):
+    """The block the fingers hold at step s (closed on a block's width, over it), or None."""
+    if not all(HELD_FINGER[0] < f < HELD_FINGER[1] for f in s["fingers"]):
+        return None
+    for i, b in enumerate(s["blocks"]):
+        if math.dist(s["tcp"][:2], b[:2]) < HELD_NEAR and abs(s["tcp"][2] - b[2]) < 0.03:
+            return i
+    return None
 
 
 def order(task):
@@ -65,8 +79,12 @@ def episode(path):
     rose = any(s["blocks"][nxt][2] > LIFTED_Z for s in after)
     moved = any(math.dist(s["blocks"][nxt][:2], start[:2]) > MOVED for s in after)
     fate = "lifted, not placed" if rose else "pushed, not lifted" if moved else "not reached"
+    others = [held(s) for s in after]
+    others = [i for i in others if i is not None and i != nxt]
     out.update({"next_block": nxt, "fate": fate, "steps_left": j["length"] - t0,
-                "closest": min(math.dist(s["tcp"][:2], s["blocks"][nxt][:2]) for s in after)})
+                "closest": min(math.dist(s["tcp"][:2], s["blocks"][nxt][:2]) for s in after),
+                "held_instead": max(set(others), key=lambda i: (others.count(i), -i))
+                if others else None})
     return out
 
 
@@ -97,6 +115,10 @@ def main():
                 print(f"  {fate:20s} {len(g):3d}   steps left median "
                       f"{statistics.median(e['steps_left'] for e in g):g}, closest approach "
                       f"median {100 * statistics.median(e['closest'] for e in g):.1f} cm")
+        wrong = [e["held_instead"] for e in group if e["held_instead"] is not None]
+        if wrong:
+            print(f"  held another block instead in {len(wrong)}: " + ", ".join(
+                f"block {i} in {wrong.count(i)}" for i in sorted(set(wrong))))
     if a.json:
         with open(a.json, "w") as f:
             json.dump(eps, f, indent=1)

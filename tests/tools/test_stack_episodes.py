@@ -14,9 +14,9 @@ TOOL = os.path.join(HERE, "..", "..", "tools", "stack_episodes.py")
 START = [[0.1, 0.1, 0.025], [-0.1, 0.1, 0.025], [-0.1, -0.1, 0.025], [0.1, -0.1, 0.025]]
 
 
-def step(t, progress, blocks=START, tcp=(0, 0, 0.2)):
+def step(t, progress, blocks=START, tcp=(0, 0, 0.2), fingers=(0.04, 0.04)):
     return {"t": t, "progress": progress, "blocks": [list(b) for b in blocks], "tcp": list(tcp),
-            "fingers": [0.04, 0.04], "reward": 0.0, "segment": "above"}
+            "fingers": list(fingers), "reward": 0.0, "segment": "above"}
 
 
 class StackEpisodesTest(unittest.TestCase):
@@ -53,11 +53,19 @@ class StackEpisodesTest(unittest.TestCase):
                                            step(30, 2), step(45, 3, tcp=(0.0, 0.0, 0.2)),
                                            step(65, 3, tcp=(0.04, -0.1, 0.2))]),
             self.episode("d", "blocks-4", [step(0, 0), step(15, 1), step(30, 2), step(45, 3),
-                                           step(60, 4)], success=True)]
+                                           step(60, 4)], success=True),
+            # blocks-4, nothing placed: the fingers close on block 2 (the wrong one) at the table
+            # for two steps, on nothing (shut) for one, and hover open over block 1 for one.
+            self.episode("e", "blocks-4", [
+                step(0, 0), step(5, 0, tcp=(-0.1, -0.1, 0.015), fingers=(0.025, 0.025)),
+                step(6, 0, tcp=(-0.1, -0.1, 0.015), fingers=(0.025, 0.024)),
+                step(7, 0, tcp=(-0.1, -0.1, 0.015), fingers=(0.0, 0.0)),
+                step(65, 0, tcp=(-0.1, 0.1, 0.015))])]
         r = self.run_tool(*folders)
         self.assertEqual(r.returncode, 0, r.stderr)
-        self.assertIn("4 episodes; blocks placed: 0: 0, 1: 2, 2: 0, 3: 1, 4: 1", r.stdout)
-        self.assertIn("block 3 of the order placed in 2 of 4, at step median 45", r.stdout)
+        self.assertIn("5 episodes; blocks placed: 0: 1, 1: 2, 2: 0, 3: 1, 4: 1", r.stdout)
+        self.assertIn("held another block instead in 1: block 2 in 1", r.stdout)
+        self.assertIn("block 3 of the order placed in 2 of 5, at step median 45", r.stdout)
         eps = {os.path.basename(e["folder"]): e for e in json.load(open(
             os.path.join(self.tmp, "out.json")))}
         self.assertEqual((eps["a"]["next_block"], eps["a"]["fate"]), (3, "lifted, not placed"))
@@ -67,6 +75,8 @@ class StackEpisodesTest(unittest.TestCase):
         self.assertAlmostEqual(eps["c"]["closest"], 0.06)
         self.assertEqual(eps["c"]["steps_left"], 20)
         self.assertNotIn("fate", eps["d"])
+        self.assertEqual((eps["e"]["next_block"], eps["e"]["held_instead"]), (0, 2))
+        self.assertIsNone(eps["a"]["held_instead"])
 
     def test_a_folder_without_a_trajectory_is_named(self):
         r = self.run_tool(os.path.join(self.tmp, "none"))
