@@ -21,7 +21,9 @@ trained policy's) in each folder given, and prints:
     with the steps that were left after the last placement (the time limit minus its step) and
     the gripper's closest horizontal approach to the block in them; and, where the fingers held
     another block instead (closed on a block's width, within 2 cm of it), which one, for the
-    most steps.
+    most steps; and where the gripper stayed after the last placement (medians over the group's
+    episodes of each episode's mean horizontal distance from the pad's axis and height, and of
+    its share of steps with the fingers closed).
 Needs only python3.
 """
 import argparse
@@ -79,6 +81,11 @@ def episode(path):
     rose = any(s["blocks"][nxt][2] > LIFTED_Z for s in after)
     moved = any(math.dist(s["blocks"][nxt][:2], start[:2]) > MOVED for s in after)
     fate = "lifted, not placed" if rose else "pushed, not lifted" if moved else "not reached"
+    later = [s for s in after if s["t"] > t0] or after[-1:]
+    out["after_last"] = {
+        "pad_distance": statistics.mean(math.dist(s["tcp"][:2], (0, 0)) for s in later),
+        "height": statistics.mean(s["tcp"][2] for s in later),
+        "closed": statistics.mean(sum(s["fingers"]) < 0.06 for s in later)}
     others = [held(s) for s in after]
     others = [i for i in others if i is not None and i != nxt]
     out.update({"next_block": nxt, "fate": fate, "steps_left": j["length"] - t0,
@@ -115,6 +122,11 @@ def main():
                 print(f"  {fate:20s} {len(g):3d}   steps left median "
                       f"{statistics.median(e['steps_left'] for e in g):g}, closest approach "
                       f"median {100 * statistics.median(e['closest'] for e in g):.1f} cm")
+        gone = [e["after_last"] for e in group]
+        print(f"  the gripper after the last placement, median of the episodes' means: "
+              f"{100 * statistics.median(x['pad_distance'] for x in gone):.1f} cm from the "
+              f"pad's axis, {100 * statistics.median(x['height'] for x in gone):.1f} cm up, "
+              f"fingers closed in {statistics.median(x['closed'] for x in gone):.2f} of the steps")
         wrong = [e["held_instead"] for e in group if e["held_instead"] is not None]
         if wrong:
             print(f"  held another block instead in {len(wrong)}: " + ", ".join(

@@ -74,6 +74,11 @@ class StackEpisodesTest(unittest.TestCase):
         self.assertEqual((eps["c"]["next_block"], eps["c"]["fate"]), (3, "not reached"))
         self.assertAlmostEqual(eps["c"]["closest"], 0.06)
         self.assertEqual(eps["c"]["steps_left"], 20)
+        # after its third placement (step 45) the gripper is at (0.04, -0.1, 0.2), fingers open
+        self.assertAlmostEqual(eps["c"]["after_last"]["pad_distance"], (0.04**2 + 0.1**2)**0.5)
+        self.assertAlmostEqual(eps["c"]["after_last"]["height"], 0.2)
+        self.assertEqual(eps["c"]["after_last"]["closed"], 0)
+        self.assertIn("10.8 cm from the pad's axis, 20.0 cm up, fingers closed in 0.00", r.stdout)
         self.assertNotIn("fate", eps["d"])
         self.assertEqual((eps["e"]["next_block"], eps["e"]["held_instead"]), (0, 2))
         self.assertIsNone(eps["a"]["held_instead"])
