@@ -605,11 +605,14 @@ def main():
         if corridor_tasks:
             lines += ["", "## Table 3: hierarchy ablation", ""]
             lines += return_table(stage2, TABLE3, PAPER_T2, corridor_tasks)
+        # The methods with a run on some task (a dash for a task or seed without one).
+        listed = [m for m in TABLE2 + [m for m in TABLE3 if m not in TABLE2]
+                  if any((env, task, m) in stage2 for env, task in tasks)]
         lines += ["", "## Returns per seed", "",
                   "Each run's 100-episode mean return (`return_mean` of its result.json), seed by"
-                  " seed; a dash where the seed has no finished run.", ""]
-        lines += seed_table(stage2, TABLE2 + [m for m in TABLE3 if m not in TABLE2], PAPER_T2,
-                            tasks)
+                  " seed; a dash where the seed has no finished run; methods without any run are"
+                  " left out.", ""]
+        lines += seed_table(stage2, listed, PAPER_T2, tasks)
         lines += ["", "## First reward in training", "",
                   "Env steps by which a training episode was first rewarded: the first row of the"
                   " run's metrics.csv (a row per 500 env steps in this project's runs) whose"
@@ -617,8 +620,7 @@ def main():
                   " none in the run's whole budget, \"?\" without a metrics.csv. It separates a"
                   " method that never finds the reward from one that finds it and fails to"
                   " learn from it.", ""]
-        lines += first_reward_table(stage2, TABLE2 + [m for m in TABLE3 if m not in TABLE2],
-                                    tasks)
+        lines += first_reward_table(stage2, listed, tasks)
         if any(v.endswith("+pretrained") for _, _, v in stage2):
             lines += ["", "## Table 5: covariate shift (gain of a pretrained pi^H over a random one;"
                       " seeds with both runs)", ""] + table5(stage2, tasks)

@@ -167,6 +167,16 @@ class ReportTest(unittest.TestCase):
         self.assertEqual(section.count("| APES-H1 |"), 1)
         self.assertIn("| APES-H1-flat |", section)
 
+    def test_a_method_without_any_run_is_left_out_of_the_per_seed_tables(self):
+        # RecSAC's runs removed (as on Stack, where no sweep runs Table 3's methods).
+        shutil.rmtree(os.path.join(self.sweep, "corridor", "sparse-2", "rec-sac"))
+        text, _ = self.report(self.sweep)
+        for heading in ("## Returns per seed", "## First reward in training"):
+            section = text.split(heading, 1)[1].split("\n## ", 1)[0]
+            self.assertNotIn("| RecSAC |", section)
+            self.assertIn("| Hier-RecSAC |", section)
+        self.assertIn("| RecSAC |", text.split("## Table 2", 1)[1].split("\n## ", 1)[0])
+
     def test_first_reward_is_the_first_metrics_row_with_a_training_return(self):
         text, err = self.report(self.sweep)
         heading = "## First reward in training"
