@@ -27,6 +27,7 @@
 #include <fstream>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -447,61 +448,36 @@ int render_policy(const RenderOptions& o) {
     throw UsageError(std::string("--policy: ") + e.what());
   }
   const Stack environment(settings);
-  // One episode of `policy` (a TrainedPolicy or a trainer: both act as the run acted).
-  const auto draw = [&](auto& policy, std::int64_t env_steps) {
-    data::Episode<Stack> ep;
-    Rng rng(o.seed);
-    Stack env = policy.begin_episode(ep, rng);
-    nlohmann::json about = {{"policy",
-                             {{"run", o.policy},
-                              {"method", run.method},
-                              {"env_steps", env_steps},
-                              {"modules", finished ? "checkpoint" : "state"},
-                              {"deterministic", cfg.eval_deterministic}}}};
-    draw_episode(
-        env, o, std::move(about), [&] { return policy.action(ep, cfg.eval_deterministic, rng); },
-        [&](const Stack::Action& a, const auto& s) {
-          ep.actions.push_back(a);
-          ep.observations.push_back(s.observation);
-        },
-        false);
-  };
   const std::string_view where_now =
       o.from.empty() ? "give where it is now with --from BCDIR" : "check --from";
-  const auto cannot_load = [&](const std::exception& e) {
-    return UsageError(std::string("--policy: cannot load the ") +
-                      (finished ? "run's final modules: " : "training state: ") + e.what());
-  };
-  if (finished) {
-    std::unique_ptr<methods::TrainedPolicy<Stack>> policy;
-    try {
-      policy =
-          methods::load_policy<Stack, paper::kStackDepth>(run, kStackName, environment, where_now);
-    } catch (const std::exception& e) {
-      throw cannot_load(e);
-    }
-    draw(*policy, io::read_json(run_dir / "result.json").at("env_steps").get<std::int64_t>());
-    return 0;
-  }
+  std::unique_ptr<methods::TrainedPolicy<Stack>> policy;
   try {
-    run.with_trainer<Stack, paper::kStackDepth>(
-        kStackName,
-        [&](auto type, const Stage1Modules* modules) {
-          typename decltype(type)::type trainer(cfg, Stack::transfer_task(cfg.task), modules,
-                                                environment);
-          try {
-            trainer.load_state(open_state(run_dir, transfer_detail::state_kind(o.env)));
-          } catch (const std::exception& e) {
-            throw cannot_load(e);
-          }
-          draw(trainer, trainer.env_steps());
-        },
-        where_now);
-  } catch (const UsageError&) {
-    throw;
-  } catch (const Error& e) {
-    throw UsageError(std::string("--policy: ") + e.what());
+    // An unfinished run's last training state, held open while the policy loads from it.
+    std::optional<io::Checkpoint> state;
+    if (!finished) state.emplace(open_state(run_dir, transfer_detail::state_kind(o.env)));
+    policy = methods::load_policy<Stack, paper::kStackDepth>(run, kStackName, environment,
+                                                             where_now, state ? &*state : nullptr);
+  } catch (const std::exception& e) {
+    throw UsageError(std::string("--policy: cannot load the ") +
+                     (finished ? "run's final modules: " : "training state: ") + e.what());
   }
+  // One episode of the policy, acting as the run acted.
+  data::Episode<Stack> ep;
+  Rng rng(o.seed);
+  Stack env = policy->begin_episode(ep, rng);
+  nlohmann::json about = {{"policy",
+                           {{"run", o.policy},
+                            {"method", run.method},
+                            {"env_steps", policy->env_steps()},
+                            {"modules", finished ? "checkpoint" : "state"},
+                            {"deterministic", cfg.eval_deterministic}}}};
+  draw_episode(
+      env, o, std::move(about), [&] { return policy->action(ep, cfg.eval_deterministic, rng); },
+      [&](const Stack::Action& a, const auto& s) {
+        ep.actions.push_back(a);
+        ep.observations.push_back(s.observation);
+      },
+      false);
   return 0;
 }
 

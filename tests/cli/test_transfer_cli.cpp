@@ -179,6 +179,15 @@ TEST_CASE("methods::load_policy reads a finished run back: its final evaluation 
     CHECK(s.mean() == result.at("return_mean").get<double>());
     CHECK(s.stddev() == result.at("return_std").get<double>());
     CHECK(s.episodes() == result.at("eval_episodes").get<std::size_t>());
+    CHECK(pi->env_steps() == result.at("env_steps").get<std::int64_t>());
+    // From the run's last training state (what an unfinished run has): at the end of training,
+    // the same modules, so the same final evaluation; the state's own env steps.
+    const auto state =
+        apes::io::Checkpoint::open(dir / m / "state", {"apes.stage2-state", 1, "corridor"});
+    const auto from_state = apes::methods::load_policy<C, apes::paper::kCorridorDepth>(
+        run, "corridor", C(), apes::methods::Stage2Run::kWhereNow, &state);
+    CHECK(from_state->env_steps() == result.at("env_steps").get<std::int64_t>());
+    CHECK(from_state->final_evaluation().mean() == s.mean());
     // It acts in a loop of one's own as it evaluates: the same episode for the same stream.
     apes::data::Episode<C> ep;
     apes::Rng a(7), b(7);
@@ -202,6 +211,12 @@ TEST_CASE("methods::load_policy reads a finished run back: its final evaluation 
         read_json(dir / "apes" / "result.json").at("return_mean").get<double>());
   std::ofstream(moved / "checkpoint" / "pi_l.params", std::ios::binary) << "other modules";
   CHECK_THROWS_WITH(load(elsewhere), Catch::Contains("run.json's from_checkpoint"));
+  // Final modules without result.json: the run has not finished.
+  const auto unfinished = dir / "unfinished";
+  fs::copy(dir / "rec-sac", unfinished, fs::copy_options::recursive);
+  fs::remove(unfinished / "result.json");
+  CHECK_THROWS_WITH(load(apes::methods::Stage2Run::read(unfinished, "corridor")),
+                    Catch::Contains("result.json is missing: the run has not finished"));
   // A sweep's layout: run.json names its stage-1 run relative to the sweep's folder, which is
   // found above the run wherever the folder is now.
   const auto sweep = dir / "moved-sweep";

@@ -39,6 +39,7 @@
 #include "apes/core/rng.hpp"
 #include "apes/data/episode.hpp"
 #include "apes/env/rollout.hpp"
+#include "apes/io/checkpoint.hpp"
 #include "apes/io/config.hpp"
 #include "apes/io/json_file.hpp"
 #include "apes/methods/priors.hpp"
@@ -185,6 +186,9 @@ class TrainedPolicy {
   const Stage2Run& run() const { return run_; }
   const Stage2Config& config() const { return run_.config; }
   const std::string& method() const { return run_.method; }
+  /// The env steps of training behind the modules loaded: result.json's for the final modules,
+  /// the training state's own for a state.
+  virtual std::int64_t env_steps() const = 0;
 
   /// A fresh copy of the run's environment on its task, reset with `rng`; `ep` holds its first
   /// observation. Append each action and the observation after it to `ep`.
@@ -207,11 +211,20 @@ namespace trained_detail {
 template <class E, class T>
 class PolicyOf final : public TrainedPolicy<E> {
  public:
-  PolicyOf(const Stage2Run& run, const Stage1Modules* modules, const E& environment)
+  /// The run's final modules (checkpoint/), or its training state `state` when given.
+  PolicyOf(const Stage2Run& run, const Stage1Modules* modules, const E& environment,
+           const io::Checkpoint* state)
       : TrainedPolicy<E>(run),
         trainer_(run.config, E::transfer_task(run.config.task), modules, environment) {
-    trainer_.load_checkpoint(run.dir / "checkpoint");
+    if (state) {
+      trainer_.load_state(*state);
+      env_steps_ = trainer_.env_steps();
+    } else {
+      trainer_.load_checkpoint(run.dir / "checkpoint");
+      env_steps_ = io::read_json(run.dir / "result.json").at("env_steps").get<std::int64_t>();
+    }
   }
+  std::int64_t env_steps() const override { return env_steps_; }
   E begin_episode(data::Episode<E>& ep, Rng& rng) const override {
     return trainer_.begin_episode(ep, rng);
   }
@@ -227,25 +240,30 @@ class PolicyOf final : public TrainedPolicy<E> {
 
  private:
   T trainer_;
+  std::int64_t env_steps_ = 0;
 };
 }  // namespace trained_detail
 
-/// The trained policy of a finished stage-2 run on E (pi^H's history depth D; env names E in
-/// run.json): its checkpoint/ over the modules its stage-1 run holds. `environment` carries the
-/// settings the run was made with (E's defaults if none).
-/// `where_now`: as with_trainer's.
+/// The trained policy of a stage-2 run on E (pi^H's history depth D; env names E in run.json):
+/// its final modules (checkpoint/ and result.json, a finished run) over the modules its stage-1
+/// run holds, or, when `state` is given, the run's training state (an unfinished run's
+/// state/, opened by the caller). `environment` carries the settings the run was made with (E's
+/// defaults if none). `where_now`: as with_trainer's.
 template <class E, std::size_t D>
 std::unique_ptr<TrainedPolicy<E>> load_policy(const Stage2Run& run, std::string_view env,
                                               const E& environment = E(),
-                                              std::string_view where_now = Stage2Run::kWhereNow) {
-  if (!std::filesystem::is_directory(run.dir / "checkpoint"))
-    throw Error((run.dir / "checkpoint").string() + " is missing: the run has not finished");
+                                              std::string_view where_now = Stage2Run::kWhereNow,
+                                              const io::Checkpoint* state = nullptr) {
+  if (!state)
+    for (const char* f : {"checkpoint", "result.json"})
+      if (!std::filesystem::exists(run.dir / f))
+        throw Error((run.dir / f).string() + " is missing: the run has not finished");
   std::unique_ptr<TrainedPolicy<E>> out;
   run.template with_trainer<E, D>(
       env,
       [&](auto type, const Stage1Modules* modules) {
         using T = typename decltype(type)::type;
-        out = std::make_unique<trained_detail::PolicyOf<E, T>>(run, modules, environment);
+        out = std::make_unique<trained_detail::PolicyOf<E, T>>(run, modules, environment, state);
       },
       where_now);
   return out;
