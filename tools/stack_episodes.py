@@ -36,7 +36,8 @@ import sys
 LIFTED_Z = 0.06  # a block's centre above this has left the table (its half extent is 2.5 cm)
 MOVED = 0.01  # a block displaced more than this on the table was pushed
 HELD_FINGER = (0.015, 0.035)  # each finger's opening (m) when it has closed on a 5 cm block
-HELD_NEAR = 0.02  # the gripper within this of a block's centre, horizontally, and 3 cm in height
+HELD_NEAR = 0.02  # the gripper within this of a block's centre, horizontally (m)
+HELD_HEIGHT = 0.03  # and within this of it in height (m): the fingers close about its middle
 
 
 def held(s):
@@ -44,7 +45,7 @@ def held(s):
     if not all(HELD_FINGER[0] < f < HELD_FINGER[1] for f in s["fingers"]):
         return None
     for i, b in enumerate(s["blocks"]):
-        if math.dist(s["tcp"][:2], b[:2]) < HELD_NEAR and abs(s["tcp"][2] - b[2]) < 0.03:
+        if math.dist(s["tcp"][:2], b[:2]) < HELD_NEAR and abs(s["tcp"][2] - b[2]) < HELD_HEIGHT:
             return i
     return None
 

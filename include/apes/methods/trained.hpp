@@ -47,14 +47,19 @@
 
 namespace apes::methods {
 
+/// A stage-1 run's folder that is not there: a caller that knows where its user keeps the run
+/// (a stage-2 run's record of it, a command-line option) catches it to say how to give it.
+struct MissingStage1Run : Error {
+  explicit MissingStage1Run(const std::filesystem::path& dir)
+      : Error(dir.string() + ": no such stage-1 run directory", ""), dir(dir) {}
+  std::filesystem::path dir;
+};
+
 /// The modules of the finished stage-1 run in `dir`: its checkpoint and the sizes its config.json
-/// gives. The run must have been made on environment `env` (its result.json says). `missing`, when
-/// given, is the message for a `dir` that is not there (what the caller's user should do).
-inline Stage1Modules stage1_modules(const std::filesystem::path& dir, std::string_view env,
-                                    std::string_view missing = {}) {
-  if (!std::filesystem::is_directory(dir))
-    throw Error(missing.empty() ? dir.string() + ": no such stage-1 run directory"
-                                : std::string(missing));
+/// gives. The run must have been made on environment `env` (its result.json says). Throws
+/// MissingStage1Run when `dir` is not there, Error when it is not a finished run of `env`.
+inline Stage1Modules stage1_modules(const std::filesystem::path& dir, std::string_view env) {
+  if (!std::filesystem::is_directory(dir)) throw MissingStage1Run(dir);
   for (const char* f : {"config.json", "result.json", "checkpoint/pi_l.params"})
     if (!std::filesystem::exists(dir / f))
       throw Error(dir.string() + " is not a finished stage-1 run: " + f +
@@ -162,9 +167,14 @@ struct Stage2RunOf {
         f(std::type_identity<Transfer<E, M, D>>{}, static_cast<const Stage1Modules*>(nullptr));
         return;
       }
-      const Stage1Modules modules = stage1_modules(
-          from, env,
-          "the run's stage-1 run " + from.string() + " is not there; " + std::string(where_now));
+      const Stage1Modules modules = [&] {
+        try {
+          return stage1_modules(from, env);
+        } catch (const MissingStage1Run&) {
+          throw Error("the run's stage-1 run " + from.string() + " is not there; " +
+                      std::string(where_now));
+        }
+      }();
       if (stage1_fingerprint(from) != info.value("from_checkpoint", std::string()))
         throw Error("the stage-1 checkpoint in " + from.string() +
                     " is not the one the run was trained from (run.json's from_checkpoint)");
