@@ -90,6 +90,11 @@ def select_tag(stage2, tag):
     return out
 
 
+def tags_of(stage2):
+    """The tags of the stage-2 runs (folders method@TAG[+pretrained]), in order."""
+    return sorted({v.removesuffix("+pretrained").partition("@")[2] for _, _, v in stage2} - {""})
+
+
 def load(dirs):
     """stage1: {env: {seed: result}}, stage2: {(env, task, variant): {seed: result}}, and the
     presets of every run read (repeats included, so runs of another preset are never mistaken
@@ -580,8 +585,20 @@ def main():
         if not os.path.isdir(d):
             sys.exit(f"report: error: {d}: no such folder")
     stage1, stage2, presets = load(a.dirs)
+    tags = tags_of(stage2)
     if a.tag is not None:
         stage2 = select_tag(stage2, a.tag)
+        if not stage2:
+            sys.exit(f"report: error: no stage-2 run of tag '{a.tag}' (folders METHOD@{a.tag}) "
+                     f"under {a.dirs}; its tags: {', '.join(tags) or 'none'}")
+    elif tags:
+        untagged = {k: v for k, v in stage2.items() if "@" not in k[2]}
+        if stage2 and not untagged:
+            sys.exit(f"report: error: every stage-2 run under {a.dirs} is tagged "
+                     f"({', '.join(tags)}); report one tag with --tag TAG")
+        n = sum(len(v) for k, v in stage2.items() if "@" in k[2])
+        print(f"report: {n} stage-2 run(s) of tag(s) {', '.join(tags)} left out; --tag TAG "
+              "reports one tag's", file=sys.stderr)
     if not stage1 and not stage2:
         sys.exit(f"report: error: no result.json of apes bc or apes transfer under {a.dirs}")
     if len(presets) > 1:

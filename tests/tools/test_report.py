@@ -195,8 +195,23 @@ class ReportTest(unittest.TestCase):
                   {"env": "corridor", "task": "semi-sparse-4", "method": "apes", "seed": s,
                    "preset": "quick", "return_mean": v, "env_steps": 4000, "wall_seconds": 9.0,
                    "curve": [[4000, v]]})
-        text, _ = self.report(self.sweep)  # untagged: the tagged runs stay out of the tables
+        text, err = self.report(self.sweep)  # untagged: the tagged runs stay out of the tables
         self.assertEqual(self.row(text, "## Table 2", "APES")[3], "6.00 ± 0.00 (3)")
+        self.assertIn("3 stage-2 run(s) of tag(s) long left out", err)
+        # A tag without runs, or only tagged runs and no --tag: refused, naming the tags.
+        out = os.path.join(self.tmp, "r.md")
+        r = run(REPORT, self.sweep, "--out", out, "--tag", "short")
+        self.assertNotEqual(r.returncode, 0)
+        self.assertIn("no stage-2 run of tag 'short'", r.stderr)
+        self.assertIn("its tags: long", r.stderr)
+        only = os.path.join(self.tmp, "only-tagged")
+        shutil.copytree(os.path.join(self.sweep, "corridor", "semi-sparse-4", "apes@long"),
+                        os.path.join(only, "corridor", "semi-sparse-4", "apes@long"))
+        r = run(REPORT, only, "--out", out)
+        self.assertNotEqual(r.returncode, 0)
+        self.assertIn("every stage-2 run under", r.stderr)
+        self.assertIn("(long); report one tag with --tag TAG", r.stderr)
+        self.assertFalse(os.path.exists(out))
         text, _ = self.report(self.sweep, extra=("--tag", "long"))
         self.assertIn("--tag long`", text)
         # No tagged sparse-2 run: the tables have the semi-sparse-4 columns only.
