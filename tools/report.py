@@ -78,21 +78,28 @@ def variant_of(path, r):
     return r["method"] + ("+pretrained" if r.get("pretrained_high_level") else "")
 
 
+def split_variant(v):
+    """method[@tag][+pretrained] -> (method[+pretrained], tag or "")."""
+    pre = "+pretrained" if v.endswith("+pretrained") else ""
+    method, _, tag = v[:len(v) - len(pre)].partition("@")
+    return method + pre, tag
+
+
 def select_tag(stage2, tag):
     """Only the stage-2 runs of one tag (folders method@TAG[+pretrained]), keyed by their plain
-    method name so that the tables and trends judge them as the methods' runs."""
+    method name so that the tables and trends judge them as the methods' runs; tag "" keeps the
+    untagged runs."""
     out = {}
     for (env, task, v), seeds in stage2.items():
-        pre = "+pretrained" if v.endswith("+pretrained") else ""
-        method, _, t = v[:len(v) - len(pre)].partition("@")
+        plain, t = split_variant(v)
         if t == tag:
-            out[(env, task, method + pre)] = seeds
+            out[(env, task, plain)] = seeds
     return out
 
 
 def tags_of(stage2):
     """The tags of the stage-2 runs (folders method@TAG[+pretrained]), in order."""
-    return sorted({v.removesuffix("+pretrained").partition("@")[2] for _, _, v in stage2} - {""})
+    return sorted({split_variant(v)[1] for _, _, v in stage2} - {""})
 
 
 def load(dirs):
@@ -592,11 +599,11 @@ def main():
             sys.exit(f"report: error: no stage-2 run of tag '{a.tag}' (folders METHOD@{a.tag}) "
                      f"under {a.dirs}; its tags: {', '.join(tags) or 'none'}")
     elif tags:
-        untagged = {k: v for k, v in stage2.items() if "@" not in k[2]}
-        if stage2 and not untagged:
+        untagged = select_tag(stage2, "")
+        if not untagged:
             sys.exit(f"report: error: every stage-2 run under {a.dirs} is tagged "
                      f"({', '.join(tags)}); report one tag with --tag TAG")
-        n = sum(len(v) for k, v in stage2.items() if "@" in k[2])
+        n = sum(len(v) for v in stage2.values()) - sum(len(v) for v in untagged.values())
         print(f"report: {n} stage-2 run(s) of tag(s) {', '.join(tags)} left out; --tag TAG "
               "reports one tag's", file=sys.stderr)
     if not stage1 and not stage2:
