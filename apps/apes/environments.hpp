@@ -8,6 +8,8 @@
 #pragma once
 
 #include <array>
+#include <cerrno>
+#include <cstdlib>
 #include <nlohmann/json.hpp>
 #include <span>
 #include <string>
@@ -33,6 +35,8 @@ inline constexpr std::array<std::string_view, 9> kStackSettingNames{
     "expert_noise", "expert_gain", "over_pad_tolerance", "friction",         "finger_force",
     "finger_speed", "substeps",    "substep_dt",         "solver_iterations"};
 inline constexpr auto kCorridorTransferTaskNames = CorridorMaze<>::transfer_task_names();
+/// CorridorMaze's --env-set keys (EnvironmentSettings<CorridorMaze<>> below).
+inline constexpr std::array<std::string_view, 2> kCorridorSettingNames{"w", "otherwise"};
 
 /// One environment the command serves, the command's single entry for it: its --env name, its
 /// transfer tasks (the first is --task's default), its --env-set keys, and whether stage 1 and
@@ -56,7 +60,7 @@ inline constexpr bool kStackBuilt = false;
 
 /// Every environment of the command, in the order of its help texts; the first is the default.
 inline constexpr std::array<CommandEnvironment, 3> kEnvironments{{
-    {"corridor", kCorridorTransferTaskNames, {}, true},
+    {"corridor", kCorridorTransferTaskNames, kCorridorSettingNames, true},
     {"pendulum", {}, {}, false},
     {kStackName, kStackTransferTaskNames, kStackSettingNames, true, kStackBuilt},
 }};
@@ -149,7 +153,7 @@ struct EnvironmentSettings {
   static E make(const std::vector<std::string>& sets, std::string_view env_name) {
     if (!sets.empty())
       throw UsageError("--env-set " + sets.front() + ": environment '" + std::string(env_name) +
-                       "' has no settings to set (only stack has)");
+                       "' has no settings to set (only corridor and stack have)");
     return E();
   }
   static nlohmann::json json(const E&) { return nullptr; }
@@ -162,6 +166,50 @@ inline std::pair<std::string, std::string> split_env_set(const std::string& item
     throw UsageError("--env-set " + item + ": give KEY=VALUE");
   return {item.substr(0, eq), item.substr(eq + 1)};
 }
+
+/// CorridorMaze's settings: `w` (the move bins' width, appendix C.1's 0.9) and `otherwise`
+/// (`stay`, our reading of "0, otherwise", or `hallway`, the literal one; CorridorOtherwise). A
+/// run records them only when one differs from the defaults, so a run on the defaults writes the
+/// files it wrote before the settings existed.
+template <>
+struct EnvironmentSettings<CorridorMaze<>> {
+  static CorridorMazeConfig config(const std::vector<std::string>& sets) {
+    CorridorMazeConfig c{};
+    for (const std::string& item : sets) {
+      const auto [key, text] = split_env_set(item);
+      if (key == "w") {
+        char* end = nullptr;
+        errno = 0;
+        const double v = std::strtod(text.c_str(), &end);
+        if (end != text.c_str() + text.size() || errno != 0 || !(v > 0 && v <= 1))
+          throw UsageError("--env-set " + item + ": w is the bins' width, a number in (0, 1]");
+        c.w = v;
+      } else if (key == "otherwise") {
+        if (text == "stay")
+          c.otherwise = CorridorOtherwise::stay;
+        else if (text == "hallway")
+          c.otherwise = CorridorOtherwise::hallway;
+        else
+          throw UsageError("--env-set " + item +
+                           ": otherwise is 'stay' (no move, the default) or 'hallway' (back to "
+                           "the hallway, the paper's literal \"0, otherwise\")");
+      } else {
+        throw UsageError("--env-set " + item + ": corridor has no setting '" + key +
+                         "'; valid settings: " + join(kCorridorSettingNames));
+      }
+    }
+    return c;
+  }
+  static CorridorMaze<> make(const std::vector<std::string>& sets, std::string_view) {
+    return CorridorMaze<>(CorridorMaze<>::source_tasks()[0], config(sets));
+  }
+  static nlohmann::json json(const CorridorMaze<>& env) {
+    const CorridorMazeConfig c = env.config();
+    if (c == CorridorMazeConfig{}) return nullptr;
+    return {{"w", c.w},
+            {"otherwise", c.otherwise == CorridorOtherwise::hallway ? "hallway" : "stay"}};
+  }
+};
 
 /// The task names environment E accepts; the first is the default.
 template <Environment E>

@@ -184,7 +184,7 @@ TEST_CASE(
   const auto corridor =
       cli("bc --env corridor --preset smoke --out " + quoted(bad) + " --env-set expert_noise=0.2");
   CHECK(corridor.code == 2);
-  CHECK(has(corridor.out, "has no settings"));
+  CHECK(has(corridor.out, "corridor has no setting 'expert_noise'; valid settings: w, otherwise"));
   CHECK(!fs::exists(bad / "config.json"));
   fs::remove_all(noisy);
   fs::remove_all(t);
@@ -402,7 +402,7 @@ TEST_CASE("apes sweep plans and runs stack groups") {
            {R"({"env": "stack", "stage1_tag": "t", "env_set": ["expert_noise"]})",
             "is not KEY=VALUE"},
            {R"({"env": "corridor", "stage1_tag": "t", "env_set": ["expert_noise=0.2"]})",
-            "environment 'corridor' has no settings"}}) {
+            "corridor has no setting 'expert_noise'; valid settings: w, otherwise"}}) {
     std::ofstream(dir / "bad-env-set.json") << R"({"name": "x", "groups": [)" << group << "]}";
     e = cli("sweep " + quoted(dir / "bad-env-set.json") + " --out " + quoted(dir / "x") +
             " --dry-run");

@@ -7,6 +7,8 @@
 #include <fstream>
 #include <sstream>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "../support/run_cli.hpp"
 #include "apes/methods/trained.hpp"
@@ -123,6 +125,47 @@ TEST_CASE("apes transfer answers bad input with exit code 2 and writes nothing")
   const auto r = cli("transfer --method rec-sac --preset smoke" + out);
   CHECK(r.code == 0);
   std::filesystem::remove_all(dir);
+}
+
+TEST_CASE(
+    "corridor's --env-set otherwise=hallway is recorded by both stages and changes training") {
+  const auto bc = scratch("literal-bc"), t1 = scratch("literal-t1"), t0 = scratch("literal-t0");
+  REQUIRE(cli("bc --preset smoke --seed 2 --env-set otherwise=hallway --out '" + bc.string() + "'")
+              .code == 0);
+  const nlohmann::json recorded = {{"w", 0.9}, {"otherwise", "hallway"}};
+  CHECK(read_json(bc / "env.json") == recorded);
+  CHECK(read_json(bc / "result.json").at("env_settings") == recorded);
+  // A run on the defaults writes the files it wrote before the settings existed.
+  CHECK(!std::filesystem::exists(transfer_bc_run() / "env.json"));
+  CHECK(!read_json(transfer_bc_run() / "result.json").contains("env_settings"));
+  const std::string args =
+      "transfer --task sparse-2 --method apes-h1 --preset smoke --seed 3 --from '" +
+      transfer_bc_run().string() + "' --out ";
+  REQUIRE(cli(args + "'" + t1.string() + "' --env-set otherwise=hallway").code == 0);
+  REQUIRE(cli(args + "'" + t0.string() + "' --env-set otherwise=stay").code == 0);
+  CHECK(read_json(t1 / "run.json").at("env_settings") == recorded);
+  CHECK(read_json(t0 / "run.json").at("env_settings").is_null());  // the defaults, given
+  // The same seed on the two readings: the episodes differ.
+  CHECK(apes::test::metrics_without_seconds(t1 / "metrics.csv") !=
+        apes::test::metrics_without_seconds(t0 / "metrics.csv"));
+  // --resume with another reading is refused; bad values name the setting; nothing is written.
+  const auto r = cli(args + "'" + t1.string() + "' --resume");
+  INFO(r.out);
+  CHECK(r.code == 2);
+  CHECK(has(r.out, "env_settings"));
+  const auto bad = scratch("literal-bad");
+  for (const auto& [item, message] : std::vector<std::pair<std::string, std::string>>{
+           {"otherwise=back", "otherwise is 'stay'"},
+           {"w=0", "w is the bins' width"},
+           {"w=abc", "w is the bins' width"},
+           {"width=0.5", "corridor has no setting 'width'; valid settings: w, otherwise"}}) {
+    const auto b = cli(args + "'" + bad.string() + "' --env-set " + item);
+    INFO(item << ": " << b.out);
+    CHECK(b.code == 2);
+    CHECK(has(b.out, message));
+    CHECK(!std::filesystem::exists(bad / "run.json"));
+  }
+  for (const auto& d : {bc, t1, t0, bad}) std::filesystem::remove_all(d);
 }
 
 TEST_CASE("apes run refuses a stage 1 of another seed or preset, and --overwrite replaces it") {

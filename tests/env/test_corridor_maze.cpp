@@ -4,6 +4,7 @@
 #include <limits>
 #include <set>
 #include <string>
+#include <string_view>
 
 #include "apes/env.hpp"
 
@@ -429,4 +430,95 @@ TEST_CASE("with w = 1 the gap is empty and a NaN action does nothing") {
   const auto s = env.step({std::numeric_limits<Real>::quiet_NaN()});
   CHECK(s.observation[1] == 1.0f);
   CHECK(env.bin(std::numeric_limits<Real>::quiet_NaN()).move == Move::none);
+}
+
+// --- the literal reading of "0, otherwise" (CorridorOtherwise::hallway) ----------------------
+namespace {
+constexpr apes::CorridorMazeConfig kHallway{.otherwise = apes::CorridorOtherwise::hallway};
+
+// The expert's return on a transfer task under the literal reading (it never leaves its bin).
+constexpr double expert_return_literal(std::string_view task, std::uint64_t seed) {
+  Maze env(Maze::transfer_task(task), kHallway);
+  apes::Rng rng(seed);
+  env.reset(rng);
+  double ret = 0;
+  for (bool done = false; !done;) {
+    const auto r = env.step(env.expert_action(rng));
+    ret += r.reward;
+    done = r.terminated || r.truncated;
+  }
+  return ret;
+}
+}  // namespace
+static_assert(expert_return_literal("semi-sparse-4", 7) == 8.0 &&
+                  expert_return_literal("sparse-2", 7) == 1.0,
+              "the expert earns the same under the literal reading");
+
+TEST_CASE("literal reading: the gap or another corridor's bin sends the agent to the hallway") {
+  apes::Rng rng(0);
+  for (bool other_corridor : {false, true}) {
+    Maze env(Maze::make_task({0, 1}, apes::CorridorReward::semi_sparse, 100), kHallway);
+    env.reset(rng);
+    for (int i = 0; i < 3; ++i) env.step(deeper(2));
+    CHECK(env.step(back(2)).observation[2] == 2.0f);  // its own bins act as before
+    CHECK(env.step(deeper(2)).observation[2] == 3.0f);
+    const auto s = env.step(other_corridor ? deeper(4) : gap(2));
+    CHECK(s.observation == Maze::Observation{});
+    CHECK(env.in_hallway());
+    CHECK(s.reward == 0.0);
+  }
+  // In the hallway nothing changes: a back bin or a gap stays there, as under our reading.
+  Maze env(Maze::make_task({0, 1}, apes::CorridorReward::semi_sparse, 100), kHallway);
+  env.reset(rng);
+  CHECK(env.step(gap(1)).observation == Maze::Observation{});
+  CHECK(env.step(back(3)).observation == Maze::Observation{});
+  // The wall at l still holds: deeper at the end stays at the end.
+  for (int i = 0; i < 8; ++i) env.step(deeper(0));
+  CHECK(env.depth() == Maze::length);
+  // A NaN action does nothing under either reading.
+  CHECK(env.step({std::numeric_limits<Real>::quiet_NaN()}).observation[0] == Real(Maze::length));
+  CHECK(env.config() == kHallway);
+  CHECK(Maze().config() == apes::CorridorMazeConfig{});
+}
+
+TEST_CASE("literal reading: a return to the hallway after the corridor's end is its full cycle") {
+  apes::Rng rng(0);
+  Maze env(Maze::transfer_task("semi-sparse-4"), kHallway);
+  env.reset(rng);
+  double ret = 0;
+  for (std::size_t i = 0; i < Maze::length; ++i) ret += env.step(deeper(0)).reward;
+  CHECK(ret == 1.0);                         // the half cycle of corridor 0
+  CHECK(env.step(deeper(3)).reward == 1.0);  // back in the hallway at once: full cycle
+  CHECK(env.progress() == 1);
+  // Before the end, the same slip only loses the way down.
+  for (std::size_t i = 0; i + 1 < Maze::length; ++i) env.step(deeper(1));
+  CHECK(env.step(gap(1)).reward == 0.0);
+  CHECK(env.progress() == 1);
+  CHECK(!env.half_cycle_done());
+}
+
+TEST_CASE(
+    "uniform random actions reach a corridor's end far less often under the literal reading") {
+  // 20,000 episodes of sparse-2's 30 steps: the share that ever reaches depth l.
+  auto reached_end = [](apes::CorridorMazeConfig config) {
+    Maze env(Maze::transfer_task("sparse-2"), config);
+    apes::Rng rng(11);
+    int reached = 0;
+    for (int e = 0; e < 20000; ++e) {
+      env.reset(rng);
+      bool end = false;
+      for (bool done = false; !done;) {
+        const auto r = env.step({Real(rng.uniform())});
+        end = end || env.depth() == Maze::length;
+        done = r.terminated || r.truncated;
+      }
+      reached += end;
+    }
+    return reached / 20000.0;
+  };
+  const double stay = reached_end({});
+  const double hallway = reached_end(kHallway);
+  INFO("stay " << stay << ", hallway " << hallway);
+  CHECK(stay > 0.0);
+  CHECK(hallway < 0.01 * stay);
 }

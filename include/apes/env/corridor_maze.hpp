@@ -14,6 +14,10 @@
 //   paper's "0, otherwise" read as "no move": a reset to depth 0 would teleport the agent).
 // - In a corridor only that corridor's bins act; any other action leaves the state unchanged.
 //   In the hallway the deeper-bin of any corridor enters it (the paper runs f for all j).
+// - CorridorMazeConfig::otherwise = hallway is the literal reading of "0, otherwise" (issue 29's
+//   ablation): in a corridor, an action in neither of its two bins (the gap, or another
+//   corridor's slice) sets the depth to 0, back in the hallway. The reward rules are the state's:
+//   a return to the hallway after the corridor's end is its full cycle, however it came about.
 // - Moves are clamped to [0, l].
 // - Semi-sparse reward: +1 for each correct half cycle and each correct full cycle. Sparse:
 //   +1 once, on the full cycle that completes the ordering. Traversing a corridor that is not
@@ -54,10 +58,17 @@ struct CorridorTask {
   constexpr bool operator==(const CorridorTask&) const = default;
 };
 
-/// The one run-time parameter of CorridorMaze. w in (0, 1] is the width of the move bins
-/// (appendix C.1: "we set w = 0.9"); smaller w makes exploration harder.
+/// What an action in none of the agent's corridor bins does in a corridor (appendix C.1's
+/// "0, otherwise" in f): `stay` leaves the depth as it is (our reading, the default), `hallway`
+/// sets it to 0 (the literal one).
+enum class CorridorOtherwise : std::uint8_t { stay, hallway };
+
+/// CorridorMaze's run-time parameters. w in (0, 1] is the width of the move bins (appendix C.1:
+/// "we set w = 0.9"); smaller w makes exploration harder. `otherwise`: see CorridorOtherwise.
 struct CorridorMazeConfig {
   double w = 0.9;
+  CorridorOtherwise otherwise = CorridorOtherwise::stay;
+  constexpr bool operator==(const CorridorMazeConfig&) const = default;
 };
 
 /// C corridors of length L (paper: c = 5, l = 6). C >= 4 so that semi-sparse-4 exists.
@@ -217,6 +228,7 @@ class CorridorMaze {
     deeper_edge_ = static_cast<Real>(half_w_);
     back_edge_ = static_cast<Real>(1.0 - half_w_);
     w_ = config.w;
+    to_hallway_ = config.otherwise == CorridorOtherwise::hallway;
     find_bin_edges();
     set_task(task);
   }
@@ -234,6 +246,9 @@ class CorridorMaze {
   }
   constexpr const Task& task() const { return task_; }
   constexpr double w() const { return w_; }
+  constexpr CorridorMazeConfig config() const {
+    return {w_, to_hallway_ ? CorridorOtherwise::hallway : CorridorOtherwise::stay};
+  }
 
   /// The task's one-hot k (zeros for a task outside the catalogue).
   constexpr std::array<Real, task_dim> task_one_hot() const {
@@ -260,10 +275,12 @@ class CorridorMaze {
         corridor_ = c.corridor;
         depth_ = 1;
       }
-    } else if (c.corridor == corridor_) {
+    } else if (c.corridor == corridor_ && (c.deeper | c.back)) {
       // In a corridor only its own bins act, clamped to [0, L].
       if (c.deeper && depth_ < L) ++depth_;
       if (c.back) --depth_;
+    } else if (to_hallway_ && c.number) {
+      depth_ = 0;  // the literal "0, otherwise": back in the hallway
     }
     Real reward = 0;
     // Progress on the corridor the ordering wants next (target_ = C once the ordering is done).
@@ -361,6 +378,7 @@ class CorridorMaze {
     unsigned corridor;  // the slice [j/c, (j+1)/c) that a falls in
     unsigned deeper;    // 1 if a is in its deeper-bin
     unsigned back;      // 1 if a is in its back-bin
+    unsigned number;    // 0 for NaN (which does nothing under either reading)
   };
   // u = c*a - j in [0, 1] is the position inside corridor j's slice: u <= w/2 is the
   // deeper-bin, u >= 1 - w/2 the back-bin (deeper wins if they touch, w = 1). Branch-free:
@@ -374,7 +392,7 @@ class CorridorMaze {
     const Real u = y - static_cast<Real>(j);      // position inside corridor j's slice
     const unsigned deeper = number & (u <= deeper_edge_);
     const unsigned back = number & (u >= back_edge_) & (deeper ^ 1u);
-    return {j, deeper, back};
+    return {j, deeper, back, number};
   }
   // The largest float below 1.
   static constexpr Real kBelowOne = 1.0f - 0x1.0p-24f;
@@ -475,6 +493,7 @@ class CorridorMaze {
   std::uint32_t target_ = 0;  // the corridor the ordering wants next, C when it is done
   std::uint32_t half_ = 0;    // 1 once the half cycle of the target corridor is done
   std::uint32_t done_ = 0;
+  std::uint32_t to_hallway_ = 0;      // CorridorOtherwise::hallway
   std::array<Edges, 3 * C> edges_{};  // the expert's sampling ranges, by corridor and move
 };
 
