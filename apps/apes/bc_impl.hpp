@@ -136,6 +136,27 @@ inline Stage1Config make_config(const BcOptions& o) {
 
 /// Stage 1 of every prior of methods::Stage1Priors on environment E (named o.env) with pi^H's
 /// history depth D.
+/// --resume's check of E's settings against DIR/env.json. A run without env.json was made before
+/// apes recorded them: with EnvironmentSettings<E>::kUnrecorded's settings where E records every
+/// run's (json() is null for exactly those), unknown otherwise (a note, not checked).
+template <class E>
+void check_same_settings(const std::filesystem::path& dir, const nlohmann::json& settings) {
+  if (std::filesystem::exists(dir / "env.json")) {
+    check_same(dir, "env.json", settings);
+  } else if (settings.is_null()) {
+    return;
+  } else if (EnvironmentSettings<E>::kAlwaysRecorded) {
+    throw UsageError("--resume: " + dir.string() + " has no env.json, so it was made with " +
+                     std::string(EnvironmentSettings<E>::kUnrecorded) + ", not this command's " +
+                     settings.dump() + "; resume with the run's original settings");
+  } else {
+    std::fprintf(stderr,
+                 "--resume: %s has no env.json (made before apes recorded it); the "
+                 "environment's settings are not checked\n",
+                 dir.string().c_str());
+  }
+}
+
 template <class E, std::size_t D>
 int run_bc_on(const BcOptions& o) {
   using Trainer = typename methods::trainer_for<Stage1, E, methods::PolicyOfDepth<D>,
@@ -155,15 +176,7 @@ int run_bc_on(const BcOptions& o) {
   StopMessage stop;
   if (o.resume) {
     check_same_config(dir, cfg);
-    if (!settings.is_null()) {
-      if (std::filesystem::exists(dir / "env.json"))
-        check_same(dir, "env.json", settings);
-      else
-        std::fprintf(stderr,
-                     "--resume: %s has no env.json (made before apes recorded it); the "
-                     "environment's settings are not checked\n",
-                     dir.string().c_str());
-    }
+    check_same_settings<E>(dir, settings);
     if (finished(dir, "bc")) return 0;
     const io::Checkpoint state = open_state(dir, state_kind);
     try {

@@ -157,6 +157,14 @@ struct EnvironmentSettings {
     return E();
   }
   static nlohmann::json json(const E&) { return nullptr; }
+  /// Whether a run on the defaults records its settings too (DIR/env.json, run.json's
+  /// "env_settings"). false: only a run given --env-set records them, so runs on the defaults
+  /// keep the files they had before --env-set existed (Stack). true: json() is null exactly for
+  /// the settings every run had before they were recorded, so a run that records none was made
+  /// with those (CorridorMaze), and --resume can tell it from a run of other settings.
+  static constexpr bool kAlwaysRecorded = false;
+  /// What a run that records no settings was made with, for messages ("" when unknown).
+  static constexpr std::string_view kUnrecorded = "";
 };
 
 /// Splits an --env-set item "KEY=VALUE" (a usage error otherwise).
@@ -168,9 +176,10 @@ inline std::pair<std::string, std::string> split_env_set(const std::string& item
 }
 
 /// CorridorMaze's settings: `w` (the move bins' width, appendix C.1's 0.9) and `otherwise`
-/// (`stay`, our reading of "0, otherwise", or `hallway`, the literal one; CorridorOtherwise). A
-/// run records them only when one differs from the defaults, so a run on the defaults writes the
-/// files it wrote before the settings existed.
+/// (`stay`, our former reading of "0, otherwise", or `hallway`, the literal one;
+/// CorridorOtherwise). A run records them unless they are w 0.9 with `stay`, so a run of those
+/// writes the files every run wrote before the settings existed, and a run that records none was
+/// made with them.
 template <>
 struct EnvironmentSettings<CorridorMaze<>> {
   static CorridorMazeConfig config(const std::vector<std::string>& sets) {
@@ -203,9 +212,12 @@ struct EnvironmentSettings<CorridorMaze<>> {
   static CorridorMaze<> make(const std::vector<std::string>& sets, std::string_view) {
     return CorridorMaze<>(CorridorMaze<>::source_tasks()[0], config(sets));
   }
+  static constexpr bool kAlwaysRecorded = true;
+  static constexpr std::string_view kUnrecorded = "--env-set otherwise=stay (w 0.9)";
+  /// Null for w 0.9 with `stay`, the settings of every run made before they were recorded.
   static nlohmann::json json(const CorridorMaze<>& env) {
     const CorridorMazeConfig c = env.config();
-    if (c == CorridorMazeConfig{}) return nullptr;
+    if (c == CorridorMazeConfig{0.9, CorridorOtherwise::stay}) return nullptr;
     return {{"w", c.w},
             {"otherwise", c.otherwise == CorridorOtherwise::hallway ? "hallway" : "stay"}};
   }

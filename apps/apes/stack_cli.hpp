@@ -45,6 +45,9 @@ struct EnvironmentSettings<stack::Stack> {
     return stack::Stack(config(sets));
   }
   static nlohmann::json json(const stack::Stack& env) { return stack::settings_json(env.config()); }
+  // A run on the defaults records them in stage 1 (env.json) but not in stage 2's run.json.
+  static constexpr bool kAlwaysRecorded = false;
+  static constexpr std::string_view kUnrecorded = "";
 };
 
 /// Checks that environments.hpp's lists (used in --help and by `apes sweep`, which must not

@@ -96,7 +96,21 @@ using methods::stage1_fingerprint;
 /// (DIR/, ./DIR and an absolute path to DIR are the same run), its modules by the fingerprint. A
 /// run made before stage-2 runs recorded their stage-1 fingerprint is accepted without that check
 /// (said on stderr).
-inline void check_same_run(const std::filesystem::path& out, nlohmann::json command) {
+/// `unrecorded`: what a run whose run.json has no env_settings was made with, where the
+/// environment records every run's settings ("" otherwise: such a run is compared as it is).
+inline void check_same_run(const std::filesystem::path& out, nlohmann::json command,
+                           std::string_view unrecorded = "") {
+  if (!unrecorded.empty() && command.contains("env_settings")) try {
+      const nlohmann::json saved = io::read_json(out / "run.json");
+      if (saved.is_object() && !saved.contains("env_settings"))
+        throw UsageError("--resume: " + (out / "run.json").string() +
+                         " records no env_settings, so the run was made with " +
+                         std::string(unrecorded) + ", not this command's " +
+                         command["env_settings"].dump() +
+                         "; resume with the run's original settings");
+    } catch (const Error&) {
+      // check_same reports the unreadable file
+    }
   if (command.contains("from_checkpoint") && !command["from_checkpoint"].get<std::string>().empty())
     try {
       const nlohmann::json saved = io::read_json(out / "run.json");
@@ -232,9 +246,12 @@ nlohmann::json transfer_on(const TransferOptions& o) {
       {"from", needs_stage1 ? o.from : std::string()},
       {"from_checkpoint",
        needs_stage1 ? transfer_detail::stage1_fingerprint(o.from) : std::string()}};
-  // Recorded (and checked by --resume) when given; a run on the defaults keeps the run file it
-  // had before --env-set existed.
-  if (!o.env_sets.empty()) run_info["env_settings"] = EnvironmentSettings<E>::json(environment);
+  // Recorded (and checked by --resume) when given, or always where E records every run's
+  // (EnvironmentSettings::kAlwaysRecorded); a run on settings that record nothing keeps the run
+  // file it had before --env-set existed.
+  if (const nlohmann::json settings = EnvironmentSettings<E>::json(environment);
+      !settings.is_null() && (EnvironmentSettings<E>::kAlwaysRecorded || !o.env_sets.empty()))
+    run_info["env_settings"] = settings;
   // The trainer is built from the command's options either way (the same construction); a
   // resumed run then replaces its whole state with the saved one.
   methods::Transfer<E, M, D> trainer(cfg, E::transfer_task(o.task),
@@ -248,7 +265,9 @@ nlohmann::json transfer_on(const TransferOptions& o) {
   StopMessage stop;
   if (o.resume) {
     check_same_config(dir, cfg);
-    transfer_detail::check_same_run(dir, run_info);
+    transfer_detail::check_same_run(
+        dir, run_info,
+        EnvironmentSettings<E>::kAlwaysRecorded ? EnvironmentSettings<E>::kUnrecorded : "");
     if (finished(dir, "transfer")) return io::read_json(dir / "result.json");
     const io::Checkpoint state = open_state(dir, state_kind);
     try {

@@ -144,7 +144,8 @@ TEST_CASE(
   REQUIRE(cli(args + "'" + t1.string() + "' --env-set otherwise=hallway").code == 0);
   REQUIRE(cli(args + "'" + t0.string() + "' --env-set otherwise=stay").code == 0);
   CHECK(read_json(t1 / "run.json").at("env_settings") == recorded);
-  CHECK(read_json(t0 / "run.json").at("env_settings").is_null());  // the defaults, given
+  // w 0.9 with `stay`, the settings of every run made before they were recorded: none recorded.
+  CHECK(!read_json(t0 / "run.json").contains("env_settings"));
   // The same seed on the two readings: the episodes differ.
   CHECK(apes::test::metrics_without_seconds(t1 / "metrics.csv") !=
         apes::test::metrics_without_seconds(t0 / "metrics.csv"));
@@ -153,6 +154,20 @@ TEST_CASE(
   INFO(r.out);
   CHECK(r.code == 2);
   CHECK(has(r.out, "env_settings"));
+  // A run that records no settings was made with `stay`: resuming it with `hallway` is refused,
+  // in both stages, and so is resuming a `hallway` run with `stay`.
+  const auto r0 = cli(args + "'" + t0.string() + "' --resume --env-set otherwise=hallway");
+  CHECK(r0.code == 2);
+  CHECK(has(r0.out, "records no env_settings, so the run was made with --env-set otherwise=stay"));
+  const auto b0 = cli("bc --preset smoke --seed 2 --resume --env-set otherwise=hallway --out '" +
+                      transfer_bc_run().string() + "'");
+  CHECK(b0.code == 2);
+  CHECK(has(b0.out, "has no env.json, so it was made with --env-set otherwise=stay"));
+  const auto b1 = cli("bc --preset smoke --seed 2 --resume --env-set otherwise=stay --out '" +
+                      bc.string() + "'");
+  CHECK(b1.code == 2);
+  CHECK(has(b1.out, "env.json differs"));
+  CHECK(read_json(bc / "env.json") == recorded);
   const auto bad = scratch("literal-bad");
   for (const auto& [item, message] : std::vector<std::pair<std::string, std::string>>{
            {"otherwise=back", "otherwise is 'stay'"},

@@ -17,6 +17,8 @@ using Move = Maze::Move;
 // back u = 0.8, where a = (j + u) / 5.
 constexpr Maze::Action deeper(int j) { return {static_cast<Real>((j + 0.2) / 5)}; }
 constexpr Maze::Action gap(int j) { return {static_cast<Real>((j + 0.5) / 5)}; }
+// Our former reading of "0, otherwise": an action in neither of the corridor's bins does nothing.
+constexpr apes::CorridorMazeConfig kStay{.otherwise = apes::CorridorOtherwise::stay};
 constexpr Maze::Action back(int j) { return {static_cast<Real>((j + 0.8) / 5)}; }
 
 // Return of the expert on a named task, in a constant expression.
@@ -195,9 +197,9 @@ TEST_CASE("in the hallway a back bin or a gap does nothing") {
   CHECK(env.in_hallway());
 }
 
-TEST_CASE("deeper, back and the gap move one step, one step back, or not at all") {
+TEST_CASE("deeper, back and the gap move one step, one step back, or not at all (stay)") {
   apes::Rng rng(0);
-  Maze env(Maze::make_task({0, 1}, apes::CorridorReward::semi_sparse, 100));
+  Maze env(Maze::make_task({0, 1}, apes::CorridorReward::semi_sparse, 100), kStay);
   env.reset(rng);
   env.step(deeper(3));
   CHECK(env.depth() == 1);
@@ -222,9 +224,9 @@ TEST_CASE("walls: depth never exceeds l and backing out of depth 1 reaches the h
   CHECK(env.in_hallway());
 }
 
-TEST_CASE("in a corridor another corridor's bins are ignored") {
+TEST_CASE("in a corridor another corridor's bins are ignored (stay)") {
   apes::Rng rng(0);
-  Maze env(Maze::make_task({0, 1}, apes::CorridorReward::semi_sparse, 100));
+  Maze env(Maze::make_task({0, 1}, apes::CorridorReward::semi_sparse, 100), kStay);
   env.reset(rng);
   env.step(deeper(2));
   env.step(deeper(2));
@@ -421,7 +423,7 @@ TEST_CASE("every bin's sampler covers the bin and never leaves it") {
 }
 
 TEST_CASE("with w = 1 the gap is empty and a NaN action does nothing") {
-  Maze env(Maze::transfer_task("sparse-2"), {.w = 1.0});
+  Maze env(Maze::transfer_task("sparse-2"), {.w = 1.0, .otherwise = apes::CorridorOtherwise::stay});
   CHECK(env.bin(0.5f) == Maze::Bin{2, Move::deeper});  // the bins touch at u = 1/2: deeper
   CHECK(env.bin(0.51f) == Maze::Bin{2, Move::back});
   apes::Rng rng(0);
@@ -478,7 +480,7 @@ TEST_CASE("literal reading: the gap or another corridor's bin sends the agent to
   // A NaN action does nothing under either reading.
   CHECK(env.step({std::numeric_limits<Real>::quiet_NaN()}).observation[0] == Real(Maze::length));
   CHECK(env.config() == kHallway);
-  CHECK(Maze().config() == apes::CorridorMazeConfig{});
+  CHECK(Maze(Maze::source_tasks()[0], kStay).config() == kStay);
 }
 
 TEST_CASE("literal reading: a return to the hallway after the corridor's end is its full cycle") {
@@ -516,7 +518,7 @@ TEST_CASE(
     }
     return reached / 20000.0;
   };
-  const double stay = reached_end({});
+  const double stay = reached_end(kStay);
   const double hallway = reached_end(kHallway);
   INFO("stay " << stay << ", hallway " << hallway);
   CHECK(stay > 0.0);
