@@ -8,8 +8,6 @@
 #pragma once
 
 #include <array>
-#include <cerrno>
-#include <cstdlib>
 #include <nlohmann/json.hpp>
 #include <span>
 #include <string>
@@ -18,6 +16,7 @@
 #include <vector>
 
 #include "apes/env.hpp"
+#include "apes/io/corridor_settings.hpp"
 #include "command.hpp"
 
 namespace apes::cli {
@@ -175,37 +174,16 @@ inline std::pair<std::string, std::string> split_env_set(const std::string& item
   return {item.substr(0, eq), item.substr(eq + 1)};
 }
 
-/// CorridorMaze's settings: `w` (the move bins' width, appendix C.1's 0.9) and `otherwise`
-/// (`stay`, our former reading of "0, otherwise", or `hallway`, the literal one;
-/// CorridorOtherwise). A run records them unless they are w 0.9 with `stay`, so a run of those
-/// writes the files every run wrote before the settings existed, and a run that records none was
-/// made with them.
+/// CorridorMaze's settings (apes/io/corridor_settings.hpp): `w` and `otherwise`. A run records
+/// them unless they are w 0.9 with `stay`, so a run that records none was made with those.
 template <>
 struct EnvironmentSettings<CorridorMaze<>> {
   static CorridorMazeConfig config(const std::vector<std::string>& sets) {
     CorridorMazeConfig c{};
     for (const std::string& item : sets) {
       const auto [key, text] = split_env_set(item);
-      if (key == "w") {
-        char* end = nullptr;
-        errno = 0;
-        const double v = std::strtod(text.c_str(), &end);
-        if (end != text.c_str() + text.size() || errno != 0 || !(v > 0 && v <= 1))
-          throw UsageError("--env-set " + item + ": w is the bins' width, a number in (0, 1]");
-        c.w = v;
-      } else if (key == "otherwise") {
-        if (text == "stay")
-          c.otherwise = CorridorOtherwise::stay;
-        else if (text == "hallway")
-          c.otherwise = CorridorOtherwise::hallway;
-        else
-          throw UsageError("--env-set " + item +
-                           ": otherwise is 'stay' (no move, the default) or 'hallway' (back to "
-                           "the hallway, the paper's literal \"0, otherwise\")");
-      } else {
-        throw UsageError("--env-set " + item + ": corridor has no setting '" + key +
-                         "'; valid settings: " + join(kCorridorSettingNames));
-      }
+      if (auto problem = io::set_corridor_setting(c, key, text))
+        throw UsageError("--env-set " + item + ": " + *problem);
     }
     return c;
   }
@@ -214,12 +192,8 @@ struct EnvironmentSettings<CorridorMaze<>> {
   }
   static constexpr bool kAlwaysRecorded = true;
   static constexpr std::string_view kUnrecorded = "--env-set otherwise=stay (w 0.9)";
-  /// Null for w 0.9 with `stay`, the settings of every run made before they were recorded.
   static nlohmann::json json(const CorridorMaze<>& env) {
-    const CorridorMazeConfig c = env.config();
-    if (c == CorridorMazeConfig{0.9, CorridorOtherwise::stay}) return nullptr;
-    return {{"w", c.w},
-            {"otherwise", c.otherwise == CorridorOtherwise::hallway ? "hallway" : "stay"}};
+    return io::corridor_settings_json(env.config());
   }
 };
 

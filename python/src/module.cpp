@@ -31,6 +31,7 @@
 #include "apes/data/episode.hpp"
 #include "apes/env/corridor_maze.hpp"
 #include "apes/env/pendulum.hpp"
+#include "apes/io/corridor_settings.hpp"
 #include "apes/io/json_file.hpp"
 #include "apes/methods/trained.hpp"
 #include "apes/paper/presets.hpp"
@@ -242,6 +243,23 @@ E environment_of(const apes::methods::Stage2Run&) {
   return E();
 }
 
+template <>
+Corridor environment_of<Corridor>(const apes::methods::Stage2Run& run) {
+  return Corridor(Corridor::source_tasks()[0],
+                  apes::io::corridor_config_from_json(run.info, run.dir));
+}
+
+/// CorridorMaze's settings from keyword arguments (apes/io/corridor_settings.hpp), checked.
+apes::CorridorMazeConfig corridor_config(const py::kwargs& settings) {
+  apes::CorridorMazeConfig c{};
+  for (const auto& [key, value] : settings) {
+    const std::string name = py::str(key);
+    if (auto problem = apes::io::set_corridor_setting(c, name, py::str(value)))
+      throw py::value_error("CorridorMaze: " + *problem);
+  }
+  return c;
+}
+
 #ifdef APES_PYTHON_STACK
 using apes::stack::Stack;
 
@@ -411,10 +429,13 @@ PYBIND11_MODULE(_apes, m) {
   m.attr("__version__") = APES_VERSION_STRING;
   py::register_exception<apes::Error>(m, "Error", PyExc_ValueError);
 
-  auto cm = py::class_<PyEnv<Corridor>>(m, "CorridorMaze",
-                                        "CorridorMaze (appendix C.1): 5 corridors of length 5.");
-  cm.def(py::init([](const std::string& task) {
-           return PyEnv<Corridor>(Corridor(task_of<Corridor>(task, "CorridorMaze")));
+  auto cm = py::class_<PyEnv<Corridor>>(
+      m, "CorridorMaze",
+      "CorridorMaze (appendix C.1): 5 corridors of length 6. Keyword arguments set its settings: "
+      "otherwise='hallway' (the default, the paper's literal \"0, otherwise\") or 'stay', w=0.9.");
+  cm.def(py::init([](const std::string& task, const py::kwargs& settings) {
+           return PyEnv<Corridor>(
+               Corridor(task_of<Corridor>(task, "CorridorMaze"), corridor_config(settings)));
          }),
          py::kw_only(), py::arg("task") = "sparse-2");
   common<Corridor>(cm);
@@ -429,9 +450,11 @@ PYBIND11_MODULE(_apes, m) {
   boxes<apes::Pendulum>(pe);
 
   bind_vector<Corridor>(m, "VectorCorridorMaze", "n CorridorMazes stepped together in C++.")
-      .def(py::init([](std::size_t n, const std::string& task, std::uint64_t seed) {
-             return PyVectorEnv<Corridor>(n, Corridor(task_of<Corridor>(task, "CorridorMaze")),
-                                          seed);
+      .def(py::init([](std::size_t n, const std::string& task, std::uint64_t seed,
+                       const py::kwargs& settings) {
+             return PyVectorEnv<Corridor>(
+                 n, Corridor(task_of<Corridor>(task, "CorridorMaze"), corridor_config(settings)),
+                 seed);
            }),
            py::arg("n"), py::kw_only(), py::arg("task") = "sparse-2", py::arg("seed") = 0);
   bind_policy<Corridor, apes::paper::kCorridorDepth>(

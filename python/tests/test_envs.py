@@ -148,6 +148,29 @@ def test_the_vector_experts_solve_sparse_2():
     assert np.all(solved >= 2) and np.array_equal(total, solved)
 
 
+def test_corridor_takes_its_reading_of_otherwise_by_name_and_refuses_bad_ones():
+    # Two steps into corridor 3, then an action in the gap between its bins (a = (3 + 0.5) / 5):
+    # the literal reading (the default) sends the agent back to the hallway, "stay" leaves it.
+    deeper, gap = np.array([3.2 / 5], dtype=np.float32), np.array([3.5 / 5], dtype=np.float32)
+    depth = {}
+    for name, env in [("hallway", apes.CorridorMaze(task="sparse-2")),
+                      ("stay", apes.CorridorMaze(task="sparse-2", otherwise="stay"))]:
+        env.reset(seed=0)
+        env.step(deeper)
+        env.step(deeper)
+        obs, *_ = env.step(gap)
+        depth[name] = obs[3]
+    assert depth == {"hallway": 0.0, "stay": 2.0}
+    venv = apes.VectorCorridorMaze(2, task="sparse-2", seed=0, otherwise="stay", w=0.9)
+    venv.reset()
+    with pytest.raises(ValueError, match="otherwise is 'hallway'"):
+        apes.CorridorMaze(otherwise="back")
+    with pytest.raises(ValueError, match="w is the bins' width"):
+        apes.VectorCorridorMaze(2, w=2)
+    with pytest.raises(ValueError, match="corridor has no setting 'width'; valid settings: w"):
+        apes.CorridorMaze(width=0.5)
+
+
 @needs_stack
 def test_stack_takes_its_settings_by_name_and_refuses_bad_ones():
     env = apes.Stack(task="blocks-4", expert_noise=0.0, friction=0.9)

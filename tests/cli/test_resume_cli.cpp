@@ -236,6 +236,7 @@ TEST_CASE("resuming refuses a run without a training state or with another confi
   // A directory with the run's config but no training state; and no run directory at all.
   fs::create_directories(bare);
   fs::copy_file(dir / "config.json", bare / "config.json");
+  fs::copy_file(dir / "env.json", bare / "env.json");  // the environment's settings
   r = cli(bc + quoted(bare) + " --resume");
   CHECK(r.code == 2);
   CHECK(has(r.out, "holds no training-state checkpoint"));

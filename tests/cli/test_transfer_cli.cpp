@@ -128,49 +128,49 @@ TEST_CASE("apes transfer answers bad input with exit code 2 and writes nothing")
 }
 
 TEST_CASE(
-    "corridor's --env-set otherwise=hallway is recorded by both stages and changes training") {
+    "corridor's reading of \"0, otherwise\" is recorded by both stages and changes training") {
+  // The default is the literal reading, `hallway`; a run of it records its settings. `stay` (our
+  // former reading, the settings of every run made before they were recorded) records none.
   const auto bc = scratch("literal-bc"), t1 = scratch("literal-t1"), t0 = scratch("literal-t0");
-  REQUIRE(cli("bc --preset smoke --seed 2 --env-set otherwise=hallway --out '" + bc.string() + "'")
-              .code == 0);
+  REQUIRE(
+      cli("bc --preset smoke --seed 2 --env-set otherwise=stay --out '" + bc.string() + "'").code ==
+      0);
+  CHECK(!std::filesystem::exists(bc / "env.json"));
+  CHECK(!read_json(bc / "result.json").contains("env_settings"));
   const nlohmann::json recorded = {{"w", 0.9}, {"otherwise", "hallway"}};
-  CHECK(read_json(bc / "env.json") == recorded);
-  CHECK(read_json(bc / "result.json").at("env_settings") == recorded);
-  // A run on the defaults writes the files it wrote before the settings existed.
-  CHECK(!std::filesystem::exists(transfer_bc_run() / "env.json"));
-  CHECK(!read_json(transfer_bc_run() / "result.json").contains("env_settings"));
+  CHECK(read_json(transfer_bc_run() / "env.json") == recorded);
+  CHECK(read_json(transfer_bc_run() / "result.json").at("env_settings") == recorded);
   const std::string args =
       "transfer --task sparse-2 --method apes-h1 --preset smoke --seed 3 --from '" +
       transfer_bc_run().string() + "' --out ";
-  REQUIRE(cli(args + "'" + t1.string() + "' --env-set otherwise=hallway").code == 0);
+  REQUIRE(cli(args + "'" + t1.string() + "'").code == 0);
   REQUIRE(cli(args + "'" + t0.string() + "' --env-set otherwise=stay").code == 0);
   CHECK(read_json(t1 / "run.json").at("env_settings") == recorded);
-  // w 0.9 with `stay`, the settings of every run made before they were recorded: none recorded.
   CHECK(!read_json(t0 / "run.json").contains("env_settings"));
   // The same seed on the two readings: the episodes differ.
   CHECK(apes::test::metrics_without_seconds(t1 / "metrics.csv") !=
         apes::test::metrics_without_seconds(t0 / "metrics.csv"));
-  // --resume with another reading is refused; bad values name the setting; nothing is written.
-  const auto r = cli(args + "'" + t1.string() + "' --resume");
-  INFO(r.out);
-  CHECK(r.code == 2);
-  CHECK(has(r.out, "env_settings"));
-  // A run that records no settings was made with `stay`: resuming it with `hallway` is refused,
-  // in both stages, and so is resuming a `hallway` run with `stay`.
-  const auto r0 = cli(args + "'" + t0.string() + "' --resume --env-set otherwise=hallway");
+  // --resume with the other reading is refused, in both stages and both ways.
+  const auto r1 = cli(args + "'" + t1.string() + "' --resume --env-set otherwise=stay");
+  INFO(r1.out);
+  CHECK(r1.code == 2);
+  CHECK(has(r1.out, "differs from this command's at key 'env_settings'"));
+  const auto r0 = cli(args + "'" + t0.string() + "' --resume");
   CHECK(r0.code == 2);
   CHECK(has(r0.out, "records no env_settings, so the run was made with --env-set otherwise=stay"));
-  const auto b0 = cli("bc --preset smoke --seed 2 --resume --env-set otherwise=hallway --out '" +
-                      transfer_bc_run().string() + "'");
+  CHECK(cli(args + "'" + t0.string() + "' --resume --env-set otherwise=stay").code == 0);
+  const auto b0 = cli("bc --preset smoke --seed 2 --resume --out '" + bc.string() + "'");
   CHECK(b0.code == 2);
   CHECK(has(b0.out, "has no env.json, so it was made with --env-set otherwise=stay"));
   const auto b1 = cli("bc --preset smoke --seed 2 --resume --env-set otherwise=stay --out '" +
-                      bc.string() + "'");
+                      transfer_bc_run().string() + "'");
   CHECK(b1.code == 2);
   CHECK(has(b1.out, "env.json differs"));
-  CHECK(read_json(bc / "env.json") == recorded);
+  CHECK(read_json(transfer_bc_run() / "env.json") == recorded);
+  // Bad values name the setting; nothing is written.
   const auto bad = scratch("literal-bad");
   for (const auto& [item, message] : std::vector<std::pair<std::string, std::string>>{
-           {"otherwise=back", "otherwise is 'stay'"},
+           {"otherwise=back", "otherwise is 'hallway'"},
            {"w=0", "w is the bins' width"},
            {"w=abc", "w is the bins' width"},
            {"width=0.5", "corridor has no setting 'width'; valid settings: w, otherwise"}}) {

@@ -50,8 +50,9 @@ constexpr double traverse(Maze::Task task, std::initializer_list<int> order) {
 
 // Random actions for many steps, biased to the bins; true if every observation stays in [0, l]
 // and at most one component is non-zero.
-constexpr bool random_walk_stays_inside(std::uint64_t seed, int steps) {
-  Maze env(Maze::make_task({0, 1, 2, 3, 4}, apes::CorridorReward::semi_sparse, 60000));
+constexpr bool random_walk_stays_inside(std::uint64_t seed, int steps,
+                                        apes::CorridorMazeConfig config = {}) {
+  Maze env(Maze::make_task({0, 1, 2, 3, 4}, apes::CorridorReward::semi_sparse, 60000), config);
   apes::Rng rng(seed);
   env.reset(rng);
   for (int t = 0; t < steps; ++t) {
@@ -67,6 +68,8 @@ constexpr bool random_walk_stays_inside(std::uint64_t seed, int steps) {
       nonzero += v != 0 ? 1 : 0;
     }
     if (nonzero > 1) return false;
+    if (s.terminated || s.truncated)
+      env.reset(rng);  // the ordering done (a teleport home can do it)
   }
   return true;
 }
@@ -88,7 +91,9 @@ static_assert(traverse(Maze::transfer_task("sparse-2"), {1, 0}) == 0.0,
 static_assert(traverse(Maze::transfer_task("semi-sparse-4"), {1, 2, 3, 4}) == 0.0,
               "an ordering that never starts with corridor 0 earns 0 on semi-sparse-4");
 static_assert(traverse(Maze::transfer_task("sparse-2"), {0, 1}) == 1.0);
-static_assert(random_walk_stays_inside(1, 3000) && random_walk_stays_inside(2, 3000),
+static_assert(random_walk_stays_inside(1, 3000) && random_walk_stays_inside(2, 3000) &&
+                  random_walk_stays_inside(1, 3000, kStay) &&
+                  random_walk_stays_inside(2, 3000, kStay),
               "moves never leave [0, l]");
 
 // --- tasks -----------------------------------------------------------------------------------
@@ -481,6 +486,7 @@ TEST_CASE("literal reading: the gap or another corridor's bin sends the agent to
   CHECK(env.step({std::numeric_limits<Real>::quiet_NaN()}).observation[0] == Real(Maze::length));
   CHECK(env.config() == kHallway);
   CHECK(Maze(Maze::source_tasks()[0], kStay).config() == kStay);
+  CHECK(Maze().config() == kHallway);  // the default
 }
 
 TEST_CASE("literal reading: a return to the hallway after the corridor's end is its full cycle") {

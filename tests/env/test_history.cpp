@@ -85,8 +85,9 @@ TEST_CASE("the proprioceptive layout drops exteroceptive observation dimensions"
 
 TEST_CASE("a hand-worked CorridorMaze episode tiles as appendix D.1 with flagged padding") {
   // s0 = hallway; a0 = 0.05 (deeper, corridor 0) -> s1 = (1,0,0,0,0);
-  // a1 = 0.1 (the gap of corridor 0) -> s2 = s1; a2 = 0.19 (back) -> s3 = hallway.
-  Maze env(Maze::transfer_task("semi-sparse-4"));
+  // a1 = 0.1 (the gap of corridor 0) -> s2 = s1 (the "stay" reading); a2 = 0.19 (back) -> s3 =
+  // hallway.
+  Maze env(Maze::transfer_task("semi-sparse-4"), {.otherwise = apes::CorridorOtherwise::stay});
   apes::Rng rng(0);
   std::vector<Maze::Observation> s{env.reset(rng)};
   const std::vector<Maze::Action> a{{0.05f}, {0.1f}, {0.19f}};

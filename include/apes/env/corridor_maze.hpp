@@ -10,14 +10,15 @@
 // - Corridor j owns the action slice [j/c, (j+1)/c). Let u = c*a - j in [0, 1) be the position
 //   inside the slice. u in [0, w/2] moves one step deeper (psi_inc: a in [j/c, (j + w/2)/c]);
 //   u in [1 - w/2, 1] moves one step back (psi_dec, read as a in [(j + 1 - w/2)/c, (j+1)/c];
-//   the paper's printed upper bound (2j - w/2)/c is a typo); the gap between does nothing (the
-//   paper's "0, otherwise" read as "no move": a reset to depth 0 would teleport the agent).
-// - In a corridor only that corridor's bins act; any other action leaves the state unchanged.
-//   In the hallway the deeper-bin of any corridor enters it (the paper runs f for all j).
-// - CorridorMazeConfig::otherwise = hallway is the literal reading of "0, otherwise" (issue 29's
-//   ablation): in a corridor, an action in neither of its two bins (the gap, or another
+//   the paper's printed upper bound (2j - w/2)/c is a typo).
+// - "0, otherwise", literally (the default since issue 29's screen, docs/fidelity.md section 6):
+//   in a corridor, an action in neither of its two bins (the gap between them, or another
 //   corridor's slice) sets the depth to 0, back in the hallway. The reward rules are the state's:
 //   a return to the hallway after the corridor's end is its full cycle, however it came about.
+//   CorridorMazeConfig::otherwise = stay is our former reading ("no move": such an action leaves
+//   the state unchanged), with which every run before 2026-12-25 was made.
+// - In the hallway the deeper-bin of any corridor enters it (the paper runs f for all j); any
+//   other action leaves the agent there.
 // - Moves are clamped to [0, l].
 // - Semi-sparse reward: +1 for each correct half cycle and each correct full cycle. Sparse:
 //   +1 once, on the full cycle that completes the ordering. Traversing a corridor that is not
@@ -59,15 +60,15 @@ struct CorridorTask {
 };
 
 /// What an action in none of the agent's corridor bins does in a corridor (appendix C.1's
-/// "0, otherwise" in f): `stay` leaves the depth as it is (our reading, the default), `hallway`
-/// sets it to 0 (the literal one).
+/// "0, otherwise" in f): `hallway` sets the depth to 0 (the literal reading, the default),
+/// `stay` leaves it as it is (our former reading).
 enum class CorridorOtherwise : std::uint8_t { stay, hallway };
 
 /// CorridorMaze's run-time parameters. w in (0, 1] is the width of the move bins (appendix C.1:
 /// "we set w = 0.9"); smaller w makes exploration harder. `otherwise`: see CorridorOtherwise.
 struct CorridorMazeConfig {
   double w = 0.9;
-  CorridorOtherwise otherwise = CorridorOtherwise::stay;
+  CorridorOtherwise otherwise = CorridorOtherwise::hallway;
   constexpr bool operator==(const CorridorMazeConfig&) const = default;
 };
 
