@@ -134,8 +134,6 @@ inline Stage1Config make_config(const BcOptions& o) {
 
 }  // namespace bc_detail
 
-/// Stage 1 of every prior of methods::Stage1Priors on environment E (named o.env) with pi^H's
-/// history depth D.
 /// --resume's check of E's settings against DIR/env.json. A run without env.json was made before
 /// apes recorded them: with EnvironmentSettings<E>::kUnrecorded's settings where E records every
 /// run's (json() is null for exactly those), unknown otherwise (a note, not checked).
@@ -157,6 +155,8 @@ void check_same_settings(const std::filesystem::path& dir, const nlohmann::json&
   }
 }
 
+/// Stage 1 of every prior of methods::Stage1Priors on environment E (named o.env) with pi^H's
+/// history depth D.
 template <class E, std::size_t D>
 int run_bc_on(const BcOptions& o) {
   using Trainer = typename methods::trainer_for<Stage1, E, methods::PolicyOfDepth<D>,

@@ -34,8 +34,8 @@ inline constexpr std::array<std::string_view, 9> kStackSettingNames{
     "expert_noise", "expert_gain", "over_pad_tolerance", "friction",         "finger_force",
     "finger_speed", "substeps",    "substep_dt",         "solver_iterations"};
 inline constexpr auto kCorridorTransferTaskNames = CorridorMaze<>::transfer_task_names();
-/// CorridorMaze's --env-set keys (EnvironmentSettings<CorridorMaze<>> below).
-inline constexpr std::array<std::string_view, 2> kCorridorSettingNames{"w", "otherwise"};
+/// CorridorMaze's --env-set keys (apes/io/corridor_settings.hpp, which parses them).
+using io::kCorridorSettingNames;
 
 /// One environment the command serves, the command's single entry for it: its --env name, its
 /// transfer tasks (the first is --task's default), its --env-set keys, and whether stage 1 and

@@ -97,38 +97,36 @@ using methods::stage1_fingerprint;
 /// run made before stage-2 runs recorded their stage-1 fingerprint is accepted without that check
 /// (said on stderr).
 /// `unrecorded`: what a run whose run.json has no env_settings was made with, where the
-/// environment records every run's settings ("" otherwise: such a run is compared as it is).
+/// environment records every run's settings (EnvironmentSettings::kUnrecorded; "" where it does
+/// not: such a run is compared as it is).
 inline void check_same_run(const std::filesystem::path& out, nlohmann::json command,
                            std::string_view unrecorded = "") {
-  if (!unrecorded.empty() && command.contains("env_settings")) try {
-      const nlohmann::json saved = io::read_json(out / "run.json");
-      if (saved.is_object() && !saved.contains("env_settings"))
-        throw UsageError("--resume: " + (out / "run.json").string() +
-                         " records no env_settings, so the run was made with " +
-                         std::string(unrecorded) + ", not this command's " +
-                         command["env_settings"].dump() +
-                         "; resume with the run's original settings");
-    } catch (const Error&) {
-      // check_same reports the unreadable file
+  nlohmann::json saved;  // read once for both checks; check_same reports an unreadable file
+  try {
+    saved = io::read_json(out / "run.json");
+  } catch (const Error&) {
+  }
+  if (!unrecorded.empty() && command.contains("env_settings") && saved.is_object() &&
+      !saved.contains("env_settings"))
+    throw UsageError("--resume: " + (out / "run.json").string() +
+                     " records no env_settings, so the run was made with " +
+                     std::string(unrecorded) + ", not this command's " +
+                     command["env_settings"].dump() + "; resume with the run's original settings");
+  if (command.contains("from_checkpoint") &&
+      !command["from_checkpoint"].get<std::string>().empty() && saved.is_object()) {
+    if (!saved.contains("from_checkpoint")) {
+      std::fprintf(stderr,
+                   "apes transfer: %s records no stage-1 fingerprint (made by an older apes); "
+                   "not checking that its stage-1 modules are --from's\n",
+                   (out / "run.json").string().c_str());
+      command.erase("from_checkpoint");
     }
-  if (command.contains("from_checkpoint") && !command["from_checkpoint"].get<std::string>().empty())
-    try {
-      const nlohmann::json saved = io::read_json(out / "run.json");
-      if (saved.is_object() && !saved.contains("from_checkpoint")) {
-        std::fprintf(stderr,
-                     "apes transfer: %s records no stage-1 fingerprint (made by an older apes); "
-                     "not checking that its stage-1 modules are --from's\n",
-                     (out / "run.json").string().c_str());
-        command.erase("from_checkpoint");
-      }
-      std::error_code ec;
-      if (saved.is_object() && saved.contains("from") && saved["from"].is_string() &&
-          std::filesystem::equivalent(saved["from"].get<std::string>(),
-                                      command["from"].get<std::string>(), ec))
-        command["from"] = saved["from"];
-    } catch (const Error&) {
-      // check_same reports the unreadable file
-    }
+    std::error_code ec;
+    if (saved.contains("from") && saved["from"].is_string() &&
+        std::filesystem::equivalent(saved["from"].get<std::string>(),
+                                    command["from"].get<std::string>(), ec))
+      command["from"] = saved["from"];
+  }
   check_same(out, "run.json", command);
 }
 
@@ -265,9 +263,7 @@ nlohmann::json transfer_on(const TransferOptions& o) {
   StopMessage stop;
   if (o.resume) {
     check_same_config(dir, cfg);
-    transfer_detail::check_same_run(
-        dir, run_info,
-        EnvironmentSettings<E>::kAlwaysRecorded ? EnvironmentSettings<E>::kUnrecorded : "");
+    transfer_detail::check_same_run(dir, run_info, EnvironmentSettings<E>::kUnrecorded);
     if (finished(dir, "transfer")) return io::read_json(dir / "result.json");
     const io::Checkpoint state = open_state(dir, state_kind);
     try {

@@ -9,6 +9,7 @@
 // gives them (corridor_config_from_json).
 #pragma once
 
+#include <array>
 #include <cerrno>
 #include <cstdlib>
 #include <filesystem>
@@ -21,6 +22,9 @@
 #include "apes/env/corridor_maze.hpp"
 
 namespace apes::io {
+
+/// The settings' names, as `--env-set` and Python's keyword arguments take them.
+inline constexpr std::array<std::string_view, 2> kCorridorSettingNames{"w", "otherwise"};
 
 /// The settings of every CorridorMaze run made before they were recorded.
 inline constexpr CorridorMazeConfig kUnrecordedCorridor{0.9, CorridorOtherwise::stay};
@@ -54,7 +58,10 @@ inline std::optional<std::string> set_corridor_setting(CorridorMazeConfig& c, st
     }
     return std::nullopt;
   }
-  return "corridor has no setting '" + std::string(key) + "'; valid settings: w, otherwise";
+  std::string names;
+  for (std::string_view n : kCorridorSettingNames)
+    names += (names.empty() ? "" : ", ") + std::string(n);
+  return "corridor has no setting '" + std::string(key) + "'; valid settings: " + names;
 }
 
 /// The settings as a run records them: null for kUnrecordedCorridor (see above), else every one.
