@@ -174,6 +174,62 @@ TEST_CASE("gradients of the masked input and of the mask entropy match central d
   CHECK(mask.parameter().grad(0, 2) == Approx(1.0 - w.sum()));
 }
 
+TEST_CASE("a mask's excluded dimensions weigh 0 in every form and never move") {
+  // Dimensions 1 and 3 are outside the support: the mask over the rest is a mask over 3 inputs.
+  const std::vector<bool> excluded = {false, true, false, true, false};
+  const apes::Matrix<double> l = (apes::Matrix<double>(1, 5) << 0.5, 9.0, -1.0, 4.0, 2.0).finished();
+  const apes::Matrix<double> kept = (apes::Matrix<double>(1, 3) << 0.5, -1.0, 2.0).finished();
+  const apes::Matrix<double> x = apes::Matrix<double>::Random(4, 5);
+  for (auto form : {igf::MaskForm::Rescaled, igf::MaskForm::Softmax, igf::MaskForm::Sigmoid}) {
+    CAPTURE(igf::to_string(form));
+    igf::Mask<double> mask(5, "m", form, excluded), inside(3, "in", form);
+    CHECK(mask.support_size() == 3);
+    CHECK(mask.entropy_log10() == Approx(std::log10(3.0)));  // uniform over the support
+    mask.parameter().value = l;  // the excluded logits are the largest: they must not count
+    inside.parameter().value = kept;
+    const apes::Matrix<double> w = mask.weights(), p = mask.probabilities();
+    const apes::Matrix<double> w_in = inside.weights(), p_in = inside.probabilities();
+    CHECK(w(0, 1) == 0);
+    CHECK(w(0, 3) == 0);
+    CHECK(p(0, 1) == 0);
+    CHECK(p(0, 3) == 0);
+    for (int j : {0, 2, 4}) {
+      const int k = j / 2;
+      CHECK(w(0, j) == Approx(w_in(0, k)));
+      CHECK(p(0, j) == Approx(p_in(0, k)));
+    }
+    CHECK(mask.entropy_nats() == Approx(inside.entropy_nats()));
+    apes::ad::Tape<double> tape;
+    const auto y = mask.apply(tape, tape.constant(x));
+    apes::Matrix<double> z = x;
+    mask.apply_inplace(z);
+    CHECK((y.value() - z).cwiseAbs().maxCoeff() < 1e-12);
+    CHECK(z.col(1).cwiseAbs().maxCoeff() == 0);
+    CHECK(mask.entropy(tape).value()(0, 0) == Approx(inside.entropy_nats()));
+    // No gradient reaches an excluded logit, from the input or from the entropy; the others'
+    // gradients are finite and match central differences.
+    mask.parameter().zero_grad();
+    const apes::Matrix<double> c = apes::Matrix<double>::Random(4, 5);
+    apes::ad::Tape<double> t2;
+    t2.backward(apes::ad::sum(mask.apply(t2, t2.constant(x)) * t2.constant(c)) +
+                mask.entropy(t2) * 0.7);
+    CHECK(mask.parameter().grad(0, 1) == 0);
+    CHECK(mask.parameter().grad(0, 3) == 0);
+    CHECK(mask.parameter().grad.allFinite());
+    auto& prm = mask.parameter();
+    const double err = apes::ad::gradcheck(
+        [&](apes::ad::Tape<double>& t) {
+          return apes::ad::sum(mask.apply(t, t.constant(x)) * t.constant(c)) +
+                 mask.entropy(t) * 0.7;
+        },
+        {apes::ad::GradcheckInput{&prm.value, &prm.grad}});
+    CHECK(err < 1e-6);
+  }
+  CHECK_THROWS_AS(igf::Mask<double>(3, "m", igf::MaskForm::Rescaled, {true, true, true}),
+                  apes::Error);
+  CHECK_THROWS_AS(igf::Mask<double>(3, "m", igf::MaskForm::Rescaled, {true, false}), apes::Error);
+}
+
 TEST_CASE("the softmax and sigmoid mask forms apply softmax(l) and sigmoid(l), H over softmax(l)") {
   CHECK(igf::mask_form("softmax") == igf::MaskForm::Softmax);
   CHECK(std::string(igf::to_string(igf::mask_form("sigmoid"))) == "sigmoid");

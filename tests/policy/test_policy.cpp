@@ -205,6 +205,54 @@ TEST_CASE("a module with scaled inputs equals its raw twin on inputs scaled by t
   CHECK((scaled.forward(tape, x).value() - tape_free).cwiseAbs().maxCoeff() < 1e-12);
 }
 
+TEST_CASE("a module that drops the validity flags never sees them") {
+  using GA = igf::Attention<igf::History<3>>;
+  using GH = igf::History<3>;
+  using Att = apes::HighLevelNet<HighLevel<Categorical<3>, GA>, E, double>;
+  using Hard = apes::HighLevelNet<HighLevel<Categorical<3>, GH>, E, double>;
+  const auto layout = igf::Input<GH, E>::layout();
+  apes::Index flags = 0;
+  for (const auto& d : layout) flags += d.part == apes::InputPart::valid;
+  REQUIRE(flags == 3);
+  apes::ModuleConfig drop = small();
+  drop.drop_validity_flags = true;
+  apes::Rng rng(9), rng2(9), rng3(9), rng4(9);
+  Att att(drop, rng, "prior"), att_keep(small(), rng2, "prior");
+  Hard hard(drop, rng3, "h3"), hard_keep(small(), rng4, "h3");
+  att.mask().parameter().value = random_input(1, Att::input_size, rng);
+  att_keep.mask().parameter().value = att.mask().parameter().value;
+  const M x = random_input(5, Att::input_size, rng);
+  M flags_changed = x, no_flags = x;
+  for (std::size_t j = 0; j < layout.size(); ++j)
+    if (layout[j].part == apes::InputPart::valid) {
+      flags_changed.col(static_cast<apes::Index>(j)).setConstant(7.0);
+      no_flags.col(static_cast<apes::Index>(j)).setZero();
+    }
+  Att::Workspace ws, ws2;
+  Hard::Workspace hws, hws2;
+  // What the flags hold changes nothing, on the tape or off it.
+  const M a = att.forward(x, ws);
+  CHECK((a - att.forward(flags_changed, ws2)).cwiseAbs().maxCoeff() == 0);
+  apes::ad::Tape<double> tape;
+  CHECK((att.forward(tape, flags_changed).value() - a).cwiseAbs().maxCoeff() < 1e-12);
+  const M h = hard.forward(x, hws);
+  CHECK((h - hard.forward(flags_changed, hws2)).cwiseAbs().maxCoeff() == 0);
+  // The flags weigh 0 and the mask's entropy is over the other dimensions; a fixed window's
+  // H(m) counts its inputs without the flags.
+  const M w = att.mask().weights();
+  for (std::size_t j = 0; j < layout.size(); ++j)
+    if (layout[j].part == apes::InputPart::valid) CHECK(w(0, static_cast<apes::Index>(j)) == 0);
+  CHECK(att.mask().support_size() == Att::input_size - flags);
+  CHECK(hard.mask_entropy_log10() ==
+        Approx(std::log10(static_cast<double>(Hard::input_size - flags))));
+  CHECK(hard_keep.mask_entropy_log10() ==
+        Approx(std::log10(static_cast<double>(Hard::input_size))));
+  // A fixed window without its flags is its twin on inputs whose flags are 0.
+  CHECK((h - hard_keep.forward(no_flags, hws2)).cwiseAbs().maxCoeff() < 1e-12);
+  // The parameters keep their shapes, so a checkpoint's files have the same layout.
+  CHECK(att.mask().parameter().value.cols() == att_keep.mask().parameter().value.cols());
+}
+
 TEST_CASE("an input-free high level is a learnt distribution over latents") {
   using Net = apes::HighLevelNet<HighLevel<Categorical<4>, igf::None>, E, double>;
   apes::Rng rng(1);

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <iostream>
 #include <memory>
+#include <string>
 #include <string_view>
 #include <type_traits>
 #include <vector>
@@ -22,19 +23,23 @@ using E = apes::CorridorMaze<>;
 using Stage1Trainer = apes::methods::trainer_for<apes::Stage1, E, apes::paper::CorridorPolicy,
                                                  apes::methods::Stage1Priors>::type;
 
+/// Trains `t` and saves its checkpoint in a fresh directory named `name` and this process's id
+/// (ctest runs each test case in its own process, at the same time: one directory per process).
+std::filesystem::path train_and_save(Stage1Trainer& t, const std::string& name) {
+  t.train();
+  const auto dir = std::filesystem::temp_directory_path() / (name + "-" + std::to_string(getpid()));
+  std::filesystem::remove_all(dir);
+  t.save_checkpoint(dir);
+  return dir;
+}
+
 /// A smoke stage-1 run, trained once and shared by the tests of this file.
 const apes::Stage1Modules& stage1() {
   static const apes::Stage1Modules modules = [] {
     apes::Stage1Config c = apes::stage1_preset("smoke");
     c.seed = 3;
     Stage1Trainer t(c);
-    t.train();
-    // ctest runs each test case in its own process, at the same time: one directory per process.
-    const auto dir = std::filesystem::temp_directory_path() /
-                     ("apes-test-stage2-bc-" + std::to_string(getpid()));
-    std::filesystem::remove_all(dir);
-    t.save_checkpoint(dir);
-    return apes::Stage1Modules::of(c, dir);
+    return apes::Stage1Modules::of(c, train_and_save(t, "apes-test-stage2-bc"));
   }();
   return modules;
 }
@@ -115,6 +120,40 @@ TEST_CASE("a stage-1 checkpoint with other module sizes is rejected with the fil
   apes::Stage2Config c = apes::paper::stage2_preset("smoke", "sparse-2");
   using T = apes::paper::CorridorTransfer<apes::methods::ApesH1>;
   CHECK_THROWS_WITH(T(c, E::transfer_task("sparse-2"), &wrong), Catch::Contains("pi_l.params"));
+}
+
+TEST_CASE("stage 2 loads a prior that dropped its validity flags as stage 1 trained it") {
+  apes::Stage1Config c = apes::stage1_preset("smoke");
+  c.seed = 3;
+  c.prior_validity_flags = "drop";
+  Stage1Trainer t(c);
+  const auto dir = train_and_save(t, "apes-test-stage2-bc-noflags");
+  apes::Stage1Modules modules = apes::Stage1Modules::of(c, dir);
+  CHECK(modules.drop_prior_flags);
+  const std::vector<apes::MaskValue> trained = t.attention("apes");
+  REQUIRE(!trained.empty());
+  using Prior = apes::algo::Stage2Prior<apes::methods::Apes::prior, E, 10>;
+  auto weights = [&](const apes::Stage1Modules& m) {
+    apes::Rng init(0);
+    Prior prior(&m, init, "apes");
+    return apes::Matrix<apes::Real>(prior.net().high().mask().weights());
+  };
+  const apes::Matrix<apes::Real> loaded = weights(modules);
+  REQUIRE(loaded.cols() == static_cast<apes::Index>(trained.size()));
+  bool any_flag = false;
+  for (std::size_t j = 0; j < trained.size(); ++j) {
+    CHECK(static_cast<double>(loaded(0, static_cast<apes::Index>(j))) == trained[j].weight);
+    if (trained[j].dim.part == apes::InputPart::valid) {
+      any_flag = true;
+      CHECK(trained[j].weight == 0);
+    }
+  }
+  CHECK(any_flag);
+  // Read as if stage 1 had kept them, the same logits would weigh the flags.
+  modules.drop_prior_flags = false;
+  CHECK(weights(modules).maxCoeff() > 0);
+  CHECK((weights(modules) - loaded).cwiseAbs().maxCoeff() > 0);
+  std::filesystem::remove_all(dir);
 }
 
 TEST_CASE("the same seed gives the same stage-2 run, another seed another") {

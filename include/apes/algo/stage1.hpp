@@ -209,6 +209,7 @@ class Stage1 {
     ModuleConfig high = module(config_.prior_hidden);
     ModuleConfig low = module(config_.prior_hidden, false, true);
     high.scale_inputs = low.scale_inputs = config_.prior_input_scale == "layout";
+    high.drop_validity_flags = low.drop_validity_flags = config_.prior_validity_flags == "drop";
     slot.net = typename Sl::Net(high, low, init, std::string(Sl::Method::name));
     slot.opt = nn::Adam<Real>(nn::AdamConfig{.lr = config_.lr});
     slot.mask_opt = nn::Adam<Real>(nn::AdamConfig{.lr = config_.mask_lr});

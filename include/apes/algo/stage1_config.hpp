@@ -62,6 +62,11 @@ struct Stage1Config {
   // divided by the largest value the environment states for it, igf::input_scale; not in the
   // paper). The policy always sees the raw values.
   std::string prior_input_scale = "none";
+  // Every prior's validity flags (env/history.hpp): "keep" (ours: one flag per block says whether
+  // its action is real) or "drop" (the paper's input, zero padding alone: a fixed window
+  // multiplies the flags by 0, the attention mask leaves them outside its support). pi^H, pi^L
+  // and stage 2's policy and critic keep theirs. docs/fidelity.md section 8.
+  std::string prior_validity_flags = "keep";
 
   // --- optimisation (table "Behavioural Cloning Setup") ---------------------------------------
   double lr = 3e-4;             // pi and every prior network (paper 3e-4)
@@ -100,6 +105,8 @@ struct Stage1Config {
       return "mask_form must be rescaled, softmax or sigmoid";
     if (prior_input_scale != "none" && prior_input_scale != "layout")
       return "prior_input_scale must be none or layout";
+    if (prior_validity_flags != "keep" && prior_validity_flags != "drop")
+      return "prior_validity_flags must be keep or drop";
     if (!(low_log_std_min < low_log_std_max))
       return "low_log_std_min must be below low_log_std_max";
     if (!(prior_log_std_min < prior_log_std_max))
@@ -161,6 +168,10 @@ struct Stage1Config {
               "every prior's input: none (raw) or layout (each dimension divided by the "
               "environment's stated bound)",
               one_of{"none", "layout"}),
+        field("prior_validity_flags", &C::prior_validity_flags,
+              "every prior's validity flags: keep (ours) or drop (the paper's zero padding alone; "
+              "outside the attention mask's support)",
+              one_of{"keep", "drop"}),
         field("lr", &C::lr,
               "Adam learning rate of pi and the priors (paper 3e-4; 0 would train nothing)",
               positive{}, in_range(0.0, 1.0)),

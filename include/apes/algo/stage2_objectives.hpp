@@ -79,6 +79,7 @@ class Stage2Prior<P, E, K> {
                                             stage1->prior_log_std_max);
     high.mask_form = low.mask_form = stage1->mask_form;
     high.scale_inputs = low.scale_inputs = stage1->scale_prior_inputs;
+    high.drop_validity_flags = low.drop_validity_flags = stage1->drop_prior_flags;
     net_ = Net(high, low, init, std::string(method));
     nn::load_parameters(stage1->checkpoint / (std::string(method) + ".params"),
                         net_.all_parameters());

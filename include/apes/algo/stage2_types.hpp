@@ -42,6 +42,7 @@ struct Stage1Modules {
   double prior_log_std_min = -20, prior_log_std_max = 2;
   igf::MaskForm mask_form = igf::MaskForm::Rescaled;  // the attentive prior's mask
   bool scale_prior_inputs = false;                    // prior_input_scale "layout"
+  bool drop_prior_flags = false;                      // prior_validity_flags "drop"
 
   /// The modules of a stage-1 run with configuration `c` whose checkpoint is in `dir`.
   static Stage1Modules of(const Stage1Config& c, std::filesystem::path dir) {
@@ -56,6 +57,7 @@ struct Stage1Modules {
     m.prior_log_std_max = c.prior_log_std_max;
     m.mask_form = igf::mask_form(c.mask_form);
     m.scale_prior_inputs = c.prior_input_scale == "layout";
+    m.drop_prior_flags = c.prior_validity_flags == "drop";
     return m;
   }
 };

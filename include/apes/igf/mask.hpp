@@ -20,12 +20,18 @@
 //
 // The logits are one nn::Parameter (1 x dim) so the mask has its own optimiser and learning rate
 // (DESIGN.md: at the networks' 3e-4 the mask barely moves).
+//
+// A mask may leave dimensions outside its support (the validity flags, when a prior drops them:
+// docs/fidelity.md section 8). Their weight is 0 in every form, softmax(l) and H(m) are over the
+// other dimensions, and their logits get no gradient, so they never move. Without exclusions every
+// computation is the one above, operation for operation.
 #pragma once
 
 #include <cmath>
 #include <numbers>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "apes/autodiff.hpp"
 #include "apes/core/error.hpp"
@@ -59,13 +65,30 @@ class Mask {
  public:
   Mask() = default;
   /// A uniform mask over `dim` dimensions (the identity in the rescaled form); its parameter is
-  /// `name.logits`.
-  explicit Mask(Index dim, const std::string& name = "mask", MaskForm form = MaskForm::Rescaled)
+  /// `name.logits`. `excluded` is empty, or one entry per dimension: true leaves it outside the
+  /// mask's support (see above); at least one dimension stays inside.
+  explicit Mask(Index dim, const std::string& name = "mask", MaskForm form = MaskForm::Rescaled,
+                const std::vector<bool>& excluded = {})
       : logits_(name + ".logits", Matrix<S>::Zero(1, dim)), form_(form) {
     check(dim > 0, "igf::Mask needs at least one dimension");
+    if (excluded.empty()) return;
+    if (static_cast<Index>(excluded.size()) != dim)
+      throw Error("igf::Mask: the exclusions name " + std::to_string(excluded.size()) +
+                      " dimensions, the mask has " + std::to_string(dim),
+                  logits_.name);
+    support_ = Matrix<S>::Ones(1, dim);
+    for (Index j = 0; j < dim; ++j)
+      if (excluded[static_cast<std::size_t>(j)]) support_(0, j) = 0;
+    if (support_.sum() == 0)
+      throw Error("igf::Mask: every dimension is excluded; the mask needs one", logits_.name);
+    if (support_.sum() == static_cast<S>(dim)) support_.resize(0, 0);  // nothing excluded
   }
 
   Index dim() const { return logits_.cols(); }
+  /// The dimensions inside the support (dim() unless some are excluded).
+  Index support_size() const {
+    return support_.size() == 0 ? dim() : static_cast<Index>(support_.sum());
+  }
   MaskForm form() const { return form_; }
   nn::Parameter<S>& parameter() { return logits_; }
   const nn::Parameter<S>& parameter() const { return logits_; }
@@ -76,7 +99,7 @@ class Mask {
 
   /// The weights (1 x dim Var): exp(l - max l), softmax(l) or sigmoid(l) by the form.
   ad::Var<S> weights(ad::Tape<S>& tape) {
-    const ad::Var<S> l = logits_.on(tape);
+    const ad::Var<S> l = logits(tape);
     switch (form_) {
       case MaskForm::Softmax: return ad::softmax_rows(l);
       case MaskForm::Sigmoid: return ad::sigmoid(l);
@@ -94,7 +117,7 @@ class Mask {
   }
   /// H(softmax(l)) in nats (1 x 1).
   ad::Var<S> entropy(ad::Tape<S>& tape) {
-    const ad::Var<S> logp = ad::log_softmax_rows(logits_.on(tape));
+    const ad::Var<S> logp = ad::log_softmax_rows(logits(tape));
     return -ad::sum(ad::exp(logp) * logp);
   }
 
@@ -102,7 +125,7 @@ class Mask {
 
   /// The weights, 1 x dim: the factor applied to each input dimension.
   Matrix<S> weights() const {
-    if (form_ == MaskForm::Sigmoid) return math::sigmoid(logits_.value.array()).matrix();
+    if (form_ == MaskForm::Sigmoid) return math::sigmoid(logit_values().array()).matrix();
     const Matrix<S> w = rescaled();
     if (form_ == MaskForm::Softmax) return w / w.sum();
     return w;
@@ -116,7 +139,7 @@ class Mask {
   template <class Derived>
   void apply_inplace(Eigen::MatrixBase<Derived>& x) const {
     if (x.cols() != dim()) throw Error("igf::Mask: the input has the wrong width", logits_.name);
-    if (form_ != MaskForm::Rescaled) {
+    if (form_ != MaskForm::Rescaled || support_.size() > 0) {
       const Matrix<S> w = weights();
       for (Index j = 0; j < dim(); ++j) x.col(j) *= w(0, j);
       return;
@@ -138,18 +161,40 @@ class Mask {
   double entropy_log10() const { return entropy_nats() / std::numbers::ln10; }
 
  private:
+  /// A logit far below any learnt one: its exp is 0 and 0 times it is 0, so an excluded
+  /// dimension has weight 0, probability 0 and no share of the entropy, without a NaN.
+  static constexpr S kOutside = S(-1e30);
+
+  /// The logits on the tape: l, with kOutside at the excluded dimensions (no gradient reaches
+  /// their parameters).
+  ad::Var<S> logits(ad::Tape<S>& tape) {
+    const ad::Var<S> l = logits_.on(tape);
+    if (support_.size() == 0) return l;
+    return ad::select(support_, l, tape.constant(Matrix<S>::Constant(1, dim(), kOutside)));
+  }
+  /// The same, tape-free.
+  Matrix<S> logit_values() const {
+    if (support_.size() == 0) return logits_.value;
+    return (support_.array() != S(0)).select(logits_.value.array(), kOutside).matrix();
+  }
   /// exp(l - max l), 1 x dim.
   Matrix<S> rescaled() const {
-    return math::exp(logits_.value.array() - logits_.value.maxCoeff()).matrix();
+    const Matrix<S> l = logit_values();
+    return math::exp(l.array() - l.maxCoeff()).matrix();
   }
   Index argmax() const {
     Index j = 0;
-    logits_.value.row(0).maxCoeff(&j);
+    if (support_.size() == 0) {
+      logits_.value.row(0).maxCoeff(&j);
+    } else {
+      logit_values().row(0).maxCoeff(&j);
+    }
     return j;
   }
 
   nn::Parameter<S> logits_;
   MaskForm form_ = MaskForm::Rescaled;
+  Matrix<S> support_;  // 1 x dim, 1 inside the support and 0 outside; empty: every dimension
 };
 
 }  // namespace apes::igf

@@ -15,11 +15,13 @@
 // Parameters are named `<name>.<layer>.weight`, `<name>.mask.logits`, ... for checkpoints.
 #pragma once
 
+#include <algorithm>
 #include <string>
 #include <vector>
 
 #include "apes/autodiff.hpp"
 #include "apes/core/error.hpp"
+#include "apes/core/math.hpp"
 #include "apes/core/rng.hpp"
 #include "apes/core/types.hpp"
 #include "apes/dist/tanh_gaussian.hpp"
@@ -40,6 +42,10 @@ struct ModuleConfig {
   // Multiply the input by igf::input_scale<G, E>() before the mask (the environment must state
   // its observation scale); off: the raw values.
   bool scale_inputs = false;
+  // Leave the history's validity flags out (the paper's input: zero padding alone,
+  // docs/fidelity.md section 8): a fixed window multiplies them by 0, an attentive IGF's mask
+  // leaves them outside its support. Off: the flags are inputs like any other.
+  bool drop_validity_flags = false;
 };
 
 namespace policy_detail {
@@ -59,7 +65,15 @@ class Gate {
 
   Gate() = default;
   Gate(const std::string& name, const ModuleConfig& config) {
-    if constexpr (attentive) mask_ = igf::Mask<S>(size, name + ".mask", config.mask_form);
+    std::vector<bool> flags;  // true at the validity flags, when they are dropped
+    if constexpr (size > 0) {
+      if (config.drop_validity_flags) {
+        const auto dims = igf::Input<G, E>::layout();
+        for (const InputDim& d : dims) flags.push_back(d.part == InputPart::valid);
+        if (std::find(flags.begin(), flags.end(), true) == flags.end()) flags.clear();
+      }
+    }
+    if constexpr (attentive) mask_ = igf::Mask<S>(size, name + ".mask", config.mask_form, flags);
     if (config.scale_inputs) {
       if constexpr (size > 0 && igf::ScaledObservations<E>) {
         const auto scale = igf::input_scale<G, E>();
@@ -68,6 +82,12 @@ class Gate {
       } else if constexpr (size > 0) {
         throw Error("scale_inputs needs the environment to state its observation_scale", name);
       }
+    }
+    if (!attentive && !flags.empty()) {
+      if (scale_.size() == 0) scale_ = Matrix<S>::Ones(1, size);
+      for (Index j = 0; j < size; ++j)
+        if (flags[static_cast<std::size_t>(j)]) scale_(0, j) = 0;
+      kept_ = size - static_cast<Index>(std::count(flags.begin(), flags.end(), true));
     }
   }
 
@@ -97,11 +117,13 @@ class Gate {
     if constexpr (attentive) return mask_.parameters();
     return {};
   }
-  /// H(m) in log10 units: the learnt mask's, or log10(size) for a hard mask (Table 4).
+  /// H(m) in log10 units: the learnt mask's, or log10(inputs) for a hard mask (Table 4): every
+  /// input, or those left after dropping the validity flags.
   double entropy_log10() const {
     if constexpr (attentive) {
       return mask_.entropy_log10();
     } else {
+      if (kept_ != size) return math::log(static_cast<double>(kept_)) / math::log(10.0);
       return igf::hard_mask_entropy_log10<G, E>();
     }
   }
@@ -115,7 +137,8 @@ class Gate {
   }
   struct Empty {};
   [[no_unique_address]] std::conditional_t<attentive, igf::Mask<S>, Empty> mask_{};
-  Matrix<S> scale_;  // 1 x size, or empty (no scaling)
+  Matrix<S> scale_;    // 1 x size, or empty (no scaling)
+  Index kept_ = size;  // a hard mask's inputs after dropping the validity flags
 };
 
 inline nn::MlpConfig mlp_config(Index in, Index out, const ModuleConfig& c) {
