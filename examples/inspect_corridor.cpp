@@ -7,8 +7,9 @@
 // RUN_DIR is a finished `apes transfer` run of a method with a shared low level (apes, apes-h20,
 // apes-h10, apes-h1, apes-s, apes-no-prior). The program rebuilds its trainer from
 // RUN_DIR/config.json and run.json (and the stage-1 run that names), loads the trained pi^H and
-// critics from RUN_DIR/checkpoint/, and runs EPISODES episodes of the transfer task sampling the
-// policy as the evaluation does. It prints
+// critics from RUN_DIR/checkpoint/, and runs EPISODES episodes of the transfer task, in the
+// environment's settings the run was made with (run.json's env_settings), sampling the policy as
+// the evaluation does. It prints
 //   - the corridor sequence of the first episodes ("0+ 0 1+": corridors entered, + when the
 //     traversal advanced the ordering);
 //   - for each hallway decision, grouped by how many corridors of the ordering were already done:
@@ -35,6 +36,7 @@
 #include "apes/algo/stage1_config.hpp"
 #include "apes/algo/stage2_config.hpp"
 #include "apes/apes.hpp"
+#include "apes/io/corridor_settings.hpp"
 #include "apes/io/json_file.hpp"
 
 namespace {
@@ -76,7 +78,7 @@ using LowIgf = Trainer::LowIgf;
 
 int report(Hier& pi, apes::algo::DoubleCritic<Real>& critic, const PriorLogits& prior_logits,
            std::size_t horizon, double gamma, std::string_view method, const std::string& task,
-           int episodes, std::uint64_t seed) {
+           const apes::CorridorMazeConfig& settings, int episodes, std::uint64_t seed) {
   constexpr auto hs = apes::igf::input_size_v<HighIgf, E>;
   constexpr auto ls = apes::igf::input_size_v<LowIgf, E>;
   Hier::High::Workspace hws;
@@ -89,7 +91,7 @@ int report(Hier& pi, apes::algo::DoubleCritic<Real>& critic, const PriorLogits& 
   apes::Rng rng(seed, 0);
   apes::ReturnStats stats;
   for (int e = 0; e < episodes; ++e) {
-    E env;
+    E env(E::source_tasks()[0], settings);
     env.set_task(E::transfer_task(task));
     apes::data::Episode<E> ep;
     ep.observations.push_back(env.reset(rng));
@@ -209,8 +211,8 @@ int report(Hier& pi, apes::algo::DoubleCritic<Real>& critic, const PriorLogits& 
 
 /// Trainer T restored from the run's checkpoint (its pi^H and critics over stage 1's pi^L).
 template <class T>
-int inspect(T& t, const std::string& method, const std::string& task, double gamma, int episodes,
-            std::uint64_t seed) {
+int inspect(T& t, const std::string& method, const std::string& task, double gamma,
+            const apes::CorridorMazeConfig& settings, int episodes, std::uint64_t seed) {
   static_assert(std::is_same_v<typename T::Hier, Hier>);
   PriorLogits prior_logits;  // empty: no prior
   if constexpr (T::has_prior) {
@@ -228,8 +230,8 @@ int inspect(T& t, const std::string& method, const std::string& task, double gam
       logits = prior.high().forward(x, *ws);
     };
   }
-  return report(t.policy(), t.critic(), prior_logits, t.horizon(), gamma, method, task, episodes,
-                seed);
+  return report(t.policy(), t.critic(), prior_logits, t.horizon(), gamma, method, task, settings,
+                episodes, seed);
 }
 
 }  // namespace
@@ -252,7 +254,8 @@ int main(int argc, char** argv) {
         "corridor", [&](auto type, const apes::Stage1Modules* modules) {
           typename decltype(type)::type t(r.config, E::transfer_task(r.config.task), modules);
           t.load_checkpoint(run / "checkpoint");
-          rc = inspect(t, r.method, r.config.task, r.config.gamma, episodes, seed);
+          rc = inspect(t, r.method, r.config.task, r.config.gamma,
+                       apes::io::corridor_config_from_json(r.info, run), episodes, seed);
         });
     return rc;
   } catch (const std::exception& e) {

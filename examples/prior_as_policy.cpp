@@ -7,8 +7,9 @@
 //
 // BC_DIR is a finished `apes bc --env corridor` run; TASK is sparse-2 or semi-sparse-4. For each
 // module it prints the mean return and success rate over EPISODES episodes with sampled actions
-// (as stage 2 collects) and with the deterministic mode (argmax z, the mean action). Results are
-// reproducible from SEED.
+// (as stage 2 collects) and with the deterministic mode (argmax z, the mean action), in the
+// environment's settings the run was made with (BC_DIR/env.json). Results are reproducible from
+// SEED.
 #include <array>
 #include <cstdio>
 #include <cstdlib>
@@ -20,8 +21,9 @@
 #include <type_traits>
 #include <utility>
 
-#include "apes/apes.hpp"
 #include "apes/algo/stage1_config.hpp"
+#include "apes/apes.hpp"
+#include "apes/io/corridor_settings.hpp"
 
 namespace {
 
@@ -43,15 +45,14 @@ void input(const apes::data::Episode<E>& ep, MatrixR& x) {
                                 std::span<Real>(x.data(), n));
 }
 
-/// The returns of `episodes` episodes of `task` in which act(ep, deterministic, rng, u) writes the
-/// pre-squash action u from the episode so far.
+/// The returns of `episodes` episodes in `task_env` (the task set, in the stage-1 run's settings)
+/// in which act(ep, deterministic, rng, u) writes the pre-squash action u from the episode so far.
 template <class Act>
-apes::ReturnStats rollouts(const E::Task& task, int episodes, bool deterministic, apes::Rng rng,
+apes::ReturnStats rollouts(const E& task_env, int episodes, bool deterministic, apes::Rng rng,
                            Act&& act) {
   apes::ReturnStats stats;
   apes::data::Episode<E> ep;
-  E env;
-  env.set_task(task);
+  E env = task_env;
   auto policy = [&](const E::Observation& obs, apes::Rng& r) {
     if (ep.observations.empty()) {  // the first step: the history starts at the reset
       ep.observations.push_back(obs);
@@ -72,8 +73,7 @@ apes::ReturnStats rollouts(const E::Task& task, int episodes, bool deterministic
   return stats;
 }
 
-void row(std::string_view name, const E::Task& task, int episodes, std::uint64_t seed,
-         const auto& act) {
+void row(std::string_view name, const E& task, int episodes, std::uint64_t seed, const auto& act) {
   const auto sampled = rollouts(task, episodes, false, apes::Rng(seed, 0), act);
   const auto mode = rollouts(task, episodes, true, apes::Rng(seed, 0), act);
   std::printf("| %-12s | %6.2f ± %4.2f | %5.2f | %6.2f ± %4.2f | %5.2f |\n",
@@ -83,7 +83,7 @@ void row(std::string_view name, const E::Task& task, int episodes, std::uint64_t
 
 /// Prior I of the stage-1 run acting alone.
 template <std::size_t I>
-void prior_row(Stage1& s1, const E::Task& task, int episodes, std::uint64_t seed) {
+void prior_row(Stage1& s1, const E& task, int episodes, std::uint64_t seed) {
   auto& prior = s1.template prior<I>();
   using P = std::remove_reference_t<decltype(prior)>;
   const auto& pi = s1.policy();
@@ -133,7 +133,9 @@ int main(int argc, char** argv) {
   const std::uint64_t seed = argc > 4 ? std::strtoull(argv[4], nullptr, 10) : 0;
   try {
     apes::check(episodes > 0, "EPISODES must be positive");
-    const E::Task task = E::transfer_task(task_name);
+    // The transfer task in the environment's settings of the stage-1 run (its env.json).
+    E task(E::source_tasks()[0], apes::io::corridor_config_of_stage1(bc));
+    task.set_task(E::transfer_task(task_name));
     apes::Stage1Config cfg;
     apes::io::load_config(bc / "config.json", cfg);
     Stage1 s1(cfg);

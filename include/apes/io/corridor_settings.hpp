@@ -20,6 +20,7 @@
 
 #include "apes/core/error.hpp"
 #include "apes/env/corridor_maze.hpp"
+#include "apes/io/json_file.hpp"
 
 namespace apes::io {
 
@@ -70,17 +71,14 @@ inline nlohmann::json corridor_settings_json(const CorridorMazeConfig& c) {
   return {{"w", c.w}, {"otherwise", std::string(corridor_otherwise_name(c.otherwise))}};
 }
 
-/// The settings a run was made with, from its run.json (`run`, in `run_dir`): its "env_settings",
-/// or kUnrecordedCorridor when it records none. Throws apes::Error naming a bad entry.
-inline CorridorMazeConfig corridor_config_from_json(const nlohmann::json& run,
-                                                    const std::filesystem::path& run_dir) {
+/// The settings in `settings` (a run's record of them, read from `where`): kUnrecordedCorridor
+/// when it is null (see above). Throws apes::Error naming a bad entry.
+inline CorridorMazeConfig corridor_config_from_settings(const nlohmann::json& settings,
+                                                        const std::string& where) {
   CorridorMazeConfig c = kUnrecordedCorridor;
-  if (!run.is_object() || !run.contains("env_settings") || run.at("env_settings").is_null())
-    return c;
-  const std::string where = (run_dir / "run.json").string() + ": env_settings";
-  const nlohmann::json& e = run.at("env_settings");
-  if (!e.is_object()) throw Error("must be an object of settings", where);
-  for (const auto& [key, value] : e.items()) {
+  if (settings.is_null()) return c;
+  if (!settings.is_object()) throw Error("must be an object of settings", where);
+  for (const auto& [key, value] : settings.items()) {
     std::string text;
     if (key == "w" && value.is_number())
       text = nlohmann::json(value.get<double>()).dump();
@@ -91,6 +89,23 @@ inline CorridorMazeConfig corridor_config_from_json(const nlohmann::json& run,
     if (auto problem = set_corridor_setting(c, key, text)) throw Error(*problem, where);
   }
   return c;
+}
+
+/// The settings a stage-2 run was made with, from its run.json (`run`, in `run_dir`): its
+/// "env_settings", or kUnrecordedCorridor when it records none.
+inline CorridorMazeConfig corridor_config_from_json(const nlohmann::json& run,
+                                                    const std::filesystem::path& run_dir) {
+  if (!run.is_object() || !run.contains("env_settings")) return kUnrecordedCorridor;
+  return corridor_config_from_settings(run.at("env_settings"),
+                                       (run_dir / "run.json").string() + ": env_settings");
+}
+
+/// The settings a stage-1 run (the `apes bc` folder `dir`) was made with: its env.json, or
+/// kUnrecordedCorridor when it has none.
+inline CorridorMazeConfig corridor_config_of_stage1(const std::filesystem::path& dir) {
+  const std::filesystem::path file = dir / "env.json";
+  if (!std::filesystem::exists(file)) return kUnrecordedCorridor;
+  return corridor_config_from_settings(read_json(file), file.string());
 }
 
 }  // namespace apes::io
