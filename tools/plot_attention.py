@@ -9,7 +9,9 @@ Two panels, as the paper's attention figures (section 5.4 and appendix E):
   right  the mask aggregated to the observation and action levels per lag,
          log10(sum_i m^i) (the paper's figure "APES attention", aggregated).
 m is the mask as a distribution (softmax of its logits, attention.json's "probability"); pass
---weights to plot the applied factors exp(l - max l) instead.
+--weights to plot the applied factors exp(l - max l) instead. A dimension outside the mask's
+support (weight and probability exactly 0: the flags of a run with prior_validity_flags=drop) is
+left blank, and its row is marked "(dropped)".
 Needs python3-matplotlib (Debian).
 """
 import argparse
@@ -29,7 +31,9 @@ def load(path, key):
     dims = doc["dims"]
     if not dims:
         sys.exit(f"{path}: no mask dimensions")
-    return doc, [(d["kind"], d["component"], d["lag"], d[key]) for d in dims]
+    outside = {(d["kind"], d["component"], d["lag"]) for d in dims
+               if d["weight"] == 0 and d["probability"] == 0}
+    return doc, [(d["kind"], d["component"], d["lag"], d[key]) for d in dims], outside
 
 
 def row_label(kind, component):
@@ -49,7 +53,7 @@ def main():
     ap.add_argument("--weights", action="store_true", help="plot exp(l - max l), not softmax(l)")
     args = ap.parse_args()
     key = "weight" if args.weights else "probability"
-    doc, dims = load(args.attention, key)
+    doc, dims, outside = load(args.attention, key)
 
     rows = []
     for kind, comp, _, _ in dims:
@@ -60,7 +64,11 @@ def main():
     floor = 1e-12
     grid = [[math.nan] * len(lags) for _ in rows]
     for kind, comp, lag, v in dims:
-        grid[rows.index(row_label(kind, comp))][lags.index(lag)] = math.log10(max(v, floor))
+        if (kind, comp, lag) not in outside:
+            grid[rows.index(row_label(kind, comp))][lags.index(lag)] = math.log10(max(v, floor))
+    dropped = {row_label(k, c) for k, c, _ in outside}
+    dropped = {r for r in dropped
+               if all((k, c, l) in outside for k, c, l, _ in dims if row_label(k, c) == r)}
 
     levels = {"observation": {}, "action": {}}
     for kind, _, lag, v in dims:
@@ -72,7 +80,7 @@ def main():
     ax.set_xticks(range(len(lags)))
     ax.set_xticklabels([str(l) for l in lags], fontsize=7)
     ax.set_yticks(range(len(rows)))
-    ax.set_yticklabels(rows)
+    ax.set_yticklabels([r + " (dropped)" if r in dropped else r for r in rows])
     ax.set_xlabel("lag (s_{t-lag}, a_{t-lag})")
     ax.set_title(f"log10 m per dimension ({doc.get('igf', 'mask')}, "
                  f"H(m) = {doc.get('entropy_log10', float('nan')):.2f} log10)")

@@ -221,6 +221,45 @@ class ReportTest(unittest.TestCase):
         self.assertEqual(self.row(text, "## Table 2", "APES-H20")[0], "—")
         self.assertIn("**holds**: APES ≥ 6.5 on semi-sparse-4", text)
 
+    def test_a_list_of_tags_takes_each_methods_runs_from_the_first_tag_that_has_them(self):
+        # APES on semi-sparse-4 under two tags; RecSAC under the second only.
+        for tag, method, values in (("new", "apes", (7.0, 7.2, 7.4)), ("old", "apes", (1, 1, 1)),
+                                    ("old", "rec-sac", (0.5, 0.5, 0.5))):
+            for s, v in zip(SEEDS, values):
+                write(os.path.join(self.sweep, "corridor", "semi-sparse-4", f"{method}@{tag}",
+                                   f"seed-{s}", "result.json"),
+                      {"env": "corridor", "task": "semi-sparse-4", "method": method, "seed": s,
+                       "preset": "quick", "return_mean": v, "env_steps": 4000,
+                       "wall_seconds": 9.0, "curve": [[4000, v]]})
+        text, _ = self.report(self.sweep, extra=("--tag", "new,old"))
+        self.assertIn("--tag new,old`", text)
+        self.assertEqual(self.row(text, "## Table 2", "APES")[0], "7.20 ± 0.16 (3)")
+        self.assertEqual(self.row(text, "## Table 2", "RecSAC")[0], "0.50 ± 0.00 (3)")
+        text, _ = self.report(self.sweep, extra=("--tag", "old,new"))
+        self.assertEqual(self.row(text, "## Table 2", "APES")[0], "1.00 ± 0.00 (3)")
+
+    def test_a_stage1_tag_fills_table_4_with_its_runs(self):
+        # The same stage-1 runs under bc/corridor@other, with another APES KL.
+        for s in SEEDS:
+            src = os.path.join(self.sweep, "bc", "corridor", f"seed-{s}")
+            dst = os.path.join(self.sweep, "bc", "corridor@other", f"seed-{s}")
+            shutil.copytree(src, dst)
+            with open(os.path.join(dst, "result.json")) as f:
+                r = json.load(f)
+            r["priors"]["apes"]["kl"] = 0.5
+            write(os.path.join(dst, "result.json"), r)
+        untagged, _ = self.report(self.sweep)
+        text, _ = self.report(self.sweep, extra=("--stage1-tag", "other"))
+        self.assertIn("--stage1-tag other`", text)
+        self.assertNotEqual(self.row(untagged, "## Table 4", "APES"),
+                            self.row(text, "## Table 4", "APES"))
+        self.assertIn("0.50", " ".join(self.row(text, "## Table 4", "APES")))
+        out = os.path.join(self.tmp, "r.md")
+        r = run(REPORT, self.sweep, "--out", out, "--stage1-tag", "none-such")
+        self.assertNotEqual(r.returncode, 0)
+        self.assertIn("no stage-1 run of tag 'none-such'", r.stderr)
+        self.assertIn("its stage-1 tags: other", r.stderr)
+
     def test_each_trend_is_judged_from_the_numbers(self):
         text, _ = self.report(self.sweep)
         lines = [l for l in text.split("## Trends", 1)[1].split("\n## ", 1)[0].splitlines() if l]
