@@ -1,4 +1,5 @@
 // matmul and the allocation-free gemm behind it.
+#include <array>
 #include <catch2/catch.hpp>
 
 #include "helpers.hpp"
@@ -155,4 +156,46 @@ TEST_CASE("matmul with mismatched inner dimensions names the op and both shapes"
   CHECK_THROWS_WITH(matmul(a, b, Trans::Yes, Trans::No),
                     Catch::Contains("a^T is 4x3") && Catch::Contains("5x2"));
   CHECK_NOTHROW(matmul(a, t.constant(M::Ones(2, 4)), Trans::No, Trans::Yes));
+}
+
+TEST_CASE("affine(x, w, b) is matmul(x, w) + b bit for bit, forward and backward") {
+  apes::Rng rng(17);
+  // Rows x inputs x outputs: a batch, one row (b and the product the same shape), one output
+  // (b a scalar broadcast), and sizes large enough for the blocked kernel.
+  for (auto [n, in, out] : {std::array<Index, 3>{7, 5, 3}, {1, 5, 3}, {7, 5, 1}, {40, 33, 20}}) {
+    INFO("n " << n << " in " << in << " out " << out);
+    const M x1 = random(rng, n, in), x2 = random(rng, n, in), w = random(rng, in, out),
+            b = random(rng, 1, out), c = random(rng, n, out);
+    // The layer applied twice on one tape (its gradients accumulate), with a loss that is not
+    // linear in the output, against the same with matmul and a sum.
+    auto run = [&](bool fused, M& gx, M& gw, M& gb) {
+      M wv = w, bv = b, xv = x1;
+      T t;
+      const V wl = t.leaf(wv, gw), bl = t.leaf(bv, gb), xl = t.leaf(xv, gx);
+      auto layer = [&](V in_) { return fused ? affine(in_, wl, bl) : matmul(in_, wl) + bl; };
+      const V y1 = layer(xl), y2 = layer(t.constant(x2));
+      t.backward(sum(square(y1) * t.constant(c)) + sum(y2 * y1));
+      return M(y1.value());
+    };
+    M gx_a, gw_a, gb_a, gx_b, gw_b, gb_b;
+    const M y_a = run(true, gx_a, gw_a, gb_a), y_b = run(false, gx_b, gw_b, gb_b);
+    CHECK((y_a.array() == y_b.array()).all());
+    CHECK((gx_a.array() == gx_b.array()).all());
+    CHECK((gw_a.array() == gw_b.array()).all());
+    CHECK((gb_a.array() == gb_b.array()).all());
+  }
+  apes::Rng r2(18);
+  M a = random(r2, 6, 4), w = random(r2, 4, 3), b = random(r2, 1, 3);
+  CHECK(check([&](T&, Leaves v) { return sum(square(affine(v[0], v[1], v[2]))); }, {&a, &w, &b}) <
+        kTol);
+}
+
+TEST_CASE("affine with mismatched shapes names the op and the shapes") {
+  T t;
+  const V x = t.constant(M::Ones(3, 4)), w = t.constant(M::Ones(4, 2));
+  CHECK_THROWS_WITH(affine(x, t.constant(M::Ones(5, 2)), t.constant(M::Ones(1, 2))),
+                    Catch::Contains("affine") && Catch::Contains("3x4") && Catch::Contains("5x2"));
+  CHECK_THROWS_WITH(affine(x, w, t.constant(M::Ones(2, 2))),
+                    Catch::Contains("b must be 1 x 2") && Catch::Contains("2x2"));
+  CHECK_NOTHROW(affine(x, w, t.constant(M::Ones(1, 2))));
 }

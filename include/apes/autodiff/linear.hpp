@@ -6,8 +6,15 @@
 //   dB += op(A)^T G          (tb = No)      dB += G^T op(A)    (tb = Yes)
 // Each gradient is written by one gemm straight into the operand's adjoint (assigned on the
 // first contribution, added afterwards); no temporaries.
+//
+// affine(x, w, b) = x w + b (b a 1 x out row added to every row) is one node for a layer's
+// product and bias: the same operations as matmul(x, w) + b, in the same order, so the same bits,
+// without the sum's copy of the product forward and the product's copy of G backward.
 #pragma once
 
+#include <array>
+
+#include "apes/autodiff/elementwise.hpp"
 #include "apes/autodiff/gemm.hpp"
 #include "apes/autodiff/tape.hpp"
 
@@ -41,6 +48,37 @@ void matmul_backward(Tape<S>& t, Node<S>& n) {
   }
 }
 
+template <class S>
+void affine_backward(Tape<S>& t, Node<S>& n) {
+  Node<S>& x = t.node(t.aux(n.aux_begin));
+  Node<S>& w = t.node(t.aux(n.aux_begin + 1));
+  Node<S>& b = t.node(t.aux(n.aux_begin + 2));
+  const Matrix<S>& g = n.grad();
+  // The order of matmul(x, w) + b's backward: the sum's (b, reduced as the sum reduces it for
+  // b's broadcast kind), then the product's (x, w).
+  if (b.needs_grad) {
+    const auto db = [](auto gi, auto, auto, auto) { return gi; };
+    using enum Bc;
+    const Bc kind = broadcast("affine", n.value, b.val()).b;  // b is 1 x out: never a column
+    if (kind == Full)
+      reduce_into<Full, Full, Full>(b, g, n.value, b.val(), n.value, db);
+    else if (kind == Scalar)
+      reduce_into<Scalar, Full, Scalar>(b, g, n.value, b.val(), n.value, db);
+    else
+      reduce_into<Row, Full, Row>(b, g, n.value, b.val(), n.value, db);
+  }
+  if (x.needs_grad) {
+    const bool acc = x.live;
+    gemm(x.grad(), g, Trans::No, w.val(), Trans::Yes, S(1), acc, t.gemm_workspace());
+    x.live = true;
+  }
+  if (w.needs_grad) {
+    const bool acc = w.live;
+    gemm(w.grad(), x.val(), Trans::Yes, g, Trans::No, S(1), acc, t.gemm_workspace());
+    w.live = true;
+  }
+}
+
 }  // namespace detail
 
 /// op(a) op(b), where op transposes an operand given Trans::Yes.
@@ -70,6 +108,26 @@ Var<S> matmul(Var<S> a, Var<S> b, Trans ta, Trans tb) {
 template <class S>
 Var<S> matmul(Var<S> a, Var<S> b) {
   return matmul(a, b, Trans::No, Trans::No);
+}
+
+/// x w + b, with b a 1 x w.cols() row added to every row of x w (see the file comment).
+template <class S>
+Var<S> affine(Var<S> x, Var<S> w, Var<S> b) {
+  Tape<S>& t = detail::tape_of(x, "affine");
+  t.own(w, "affine");
+  t.own(b, "affine");
+  if (x.cols() != w.rows())
+    detail::fail("affine", "inner dimensions differ: x is " + detail::shape_str(x.value()) +
+                               ", w is " + detail::shape_str(w.value()));
+  if (b.rows() != 1 || b.cols() != w.cols())
+    detail::fail("affine", "b must be 1 x " + std::to_string(w.cols()) + " (w is " +
+                               detail::shape_str(w.value()) + "), not " +
+                               detail::shape_str(b.value()));
+  const std::array<Var<S>, 3> ops{x, w, b};
+  Node<S>& n = t.push_many(&detail::affine_backward<S>, std::span<const Var<S>>(ops), "affine");
+  gemm(n.value, x.value(), Trans::No, w.value(), Trans::No, S(1), false, t.gemm_workspace());
+  n.value.rowwise() += b.value().row(0);
+  return t.var(n);
 }
 
 }  // namespace apes::ad

@@ -9,11 +9,30 @@
 
 namespace apes::nn {
 
-/// sqrt(sum over parameters of ||grad||^2), accumulated in double.
+/// sqrt(sum over parameters of ||grad||^2), accumulated in double. Eight partial sums, element
+/// i of each gradient adding to sum i mod 8, then summed in a fixed order: the order is the
+/// source's, so the bits do not depend on the CPU, and the compiler vectorises it (one running
+/// sum is a chain of dependent adds, a twentieth of SAC's update on Pendulum).
 template <ParameterRange R>
 double grad_norm(const R& params) {
-  double sq = 0;
-  for (const auto* p : params) sq += p->grad.template cast<double>().squaredNorm();
+  constexpr Index kLanes = 8;
+  double part[kLanes] = {};
+  for (const auto* p : params) {
+    const auto* g = p->grad.data();
+    const Index n = p->grad.size();
+    Index i = 0;
+    for (; i + kLanes <= n; i += kLanes)
+      for (Index j = 0; j < kLanes; ++j) {
+        const double x = static_cast<double>(g[i + j]);
+        part[j] += x * x;
+      }
+    for (Index j = 0; i < n; ++i, ++j) {
+      const double x = static_cast<double>(g[i]);
+      part[j] += x * x;
+    }
+  }
+  const double sq =
+      ((part[0] + part[4]) + (part[2] + part[6])) + ((part[1] + part[5]) + (part[3] + part[7]));
   return std::sqrt(sq);
 }
 

@@ -33,7 +33,7 @@ struct Linear {
 
   /// Batched forward on the tape: x is n x in, the result n x out.
   ad::Var<S> forward(ad::Tape<S>& tape, ad::Var<S> x) {
-    return ad::matmul(x, weight.on(tape)) + bias.on(tape);
+    return ad::affine(x, weight.on(tape), bias.on(tape));
   }
 
   /// Tape-free forward into `y` (resized to n x out). Repeated calls with one batch size
