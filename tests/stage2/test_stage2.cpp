@@ -229,10 +229,15 @@ TEST_CASE("the paper's task values apply beneath each preset's own choices") {
 
 TEST_CASE("the paper's stage-1 presets: Stack's depth and episodes over CorridorMaze's column") {
   for (const char* preset : {"paper", "quick", "smoke"}) {
-    CHECK(apes::io::to_json(apes::paper::stage1_preset(preset, "corridor")) ==
-          apes::io::to_json(apes::stage1_preset(preset)));
+    // CorridorMaze's priors drop the validity flags (docs/fidelity.md section 8); the rest is
+    // the generic preset, which keeps them, as Stack does.
+    apes::Stage1Config corridor = apes::paper::stage1_preset(preset, "corridor");
+    CHECK(corridor.prior_validity_flags == "drop");
+    corridor.prior_validity_flags = "keep";
+    CHECK(apes::io::to_json(corridor) == apes::io::to_json(apes::stage1_preset(preset)));
     const apes::Stage1Config stack = apes::paper::stage1_preset(preset, "stack");
     CHECK(stack.high_depth == 5);
+    CHECK(stack.prior_validity_flags == "keep");
     CHECK(!apes::paper::stage1_problem(stack, "stack"));
     CHECK(apes::paper::stage1_problem(stack, "corridor"));
     CHECK(apes::paper::stage1_problem(apes::paper::stage1_preset(preset, "corridor"), "maze"));

@@ -45,6 +45,9 @@ inline Stage1Config stage1_preset(std::string_view name, std::string_view env) {
                 "stage1 preset");
   Stage1Config c = apes::stage1_preset(name);
   c.high_depth = *depth;  // CorridorMaze's is the generic preset's already
+  // CorridorMaze's priors see the paper's zero padding alone, without the validity flags
+  // (docs/fidelity.md section 8: the rule declared before its runs kept the paper's reading).
+  if (env == "corridor") c.prior_validity_flags = "drop";
   if (env == "stack") {
     // Appendix D, table "Behavioural Cloning Setup" (Stack column), section 5.1: pi^H's depth 5,
     // 17,500 episodes of the two-block source tasks (35 steps each).
