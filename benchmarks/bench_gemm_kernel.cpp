@@ -38,6 +38,10 @@ const Shape kShapes[] = {
     {"fwd/976x2x128", 976, 2, 128, Trans::No, Trans::No},
     {"fwd/976x128x40", 976, 128, 40, Trans::No, Trans::No},
     {"fwd/3840x512x512", 3840, 512, 512, Trans::No, Trans::No},
+    // SAC on Pendulum (bench_sac_pendulum: batch 100, hidden 64): a first layer (depth 4) and
+    // the output layer's dX = dY W^T (depth 1).
+    {"fwd/100x4x64", 100, 4, 64, Trans::No, Trans::No},
+    {"dX/100x1x64", 100, 1, 64, Trans::No, Trans::Yes},
 };
 
 MatrixR uniform(apes::Rng& rng, Index r, Index c) {

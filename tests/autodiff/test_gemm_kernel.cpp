@@ -70,7 +70,8 @@ TEST_CASE("apes's kernel gives Eigen's bits for every shape, alpha and transpose
   std::vector<std::array<Index, 3>> shapes = {
       {976, 128, 128}, {496, 128, 128}, {976, 2, 128},  {976, 404, 128}, {3840, 512, 512},
       {128, 300, 40},  {33, 45, 10},    {5, 600, 700},  {7, 130, 1400},  {1, 50, 64},
-      {30, 20, 17},    {4, 8, 8},       {99, 333, 264}};
+      {30, 20, 17},    {4, 8, 8},       {99, 333, 264}, {100, 1, 64},  {100, 4, 64},
+      {7, 3, 5},       {61, 7, 130}};
   for (int i = 0; i < 40; ++i)
     shapes.push_back({1 + Index(rng.below(700)), 1 + Index(rng.below(700)),
                       1 + Index(rng.below(300))});

@@ -158,36 +158,58 @@ TEST_CASE("matmul with mismatched inner dimensions names the op and both shapes"
   CHECK_NOTHROW(matmul(a, t.constant(M::Ones(2, 4)), Trans::No, Trans::Yes));
 }
 
-TEST_CASE("affine(x, w, b) is matmul(x, w) + b bit for bit, forward and backward") {
-  apes::Rng rng(17);
-  // Rows x inputs x outputs: a batch, one row (b and the product the same shape), one output
-  // (b a scalar broadcast), and sizes large enough for the blocked kernel.
+// A fused layer op against its reference, bit for bit: values and the gradients of x, w and b.
+// Rows x inputs x outputs: a batch, one row (b and the product the same shape), one output (b a
+// scalar broadcast), and sizes large enough for the blocked kernel. The layer is applied twice on
+// one tape (its gradients accumulate) and its first output used twice, in a loss that is not
+// linear in the output. Returns how many outputs were exactly 0 over all shapes.
+template <class Fused, class Reference>
+Index check_same_layer(apes::Rng& rng, Fused fused, Reference reference) {
+  Index zeros = 0;
   for (auto [n, in, out] : {std::array<Index, 3>{7, 5, 3}, {1, 5, 3}, {7, 5, 1}, {40, 33, 20}}) {
     INFO("n " << n << " in " << in << " out " << out);
     const M x1 = random(rng, n, in), x2 = random(rng, n, in), w = random(rng, in, out),
             b = random(rng, 1, out), c = random(rng, n, out);
-    // The layer applied twice on one tape (its gradients accumulate), with a loss that is not
-    // linear in the output, against the same with matmul and a sum.
-    auto run = [&](bool fused, M& gx, M& gw, M& gb) {
+    auto run = [&](auto layer, M& gx, M& gw, M& gb) {
       M wv = w, bv = b, xv = x1;
       T t;
       const V wl = t.leaf(wv, gw), bl = t.leaf(bv, gb), xl = t.leaf(xv, gx);
-      auto layer = [&](V in_) { return fused ? affine(in_, wl, bl) : matmul(in_, wl) + bl; };
-      const V y1 = layer(xl), y2 = layer(t.constant(x2));
+      const V y1 = layer(xl, wl, bl), y2 = layer(t.constant(x2), wl, bl);
       t.backward(sum(square(y1) * t.constant(c)) + sum(y2 * y1));
       return M(y1.value());
     };
     M gx_a, gw_a, gb_a, gx_b, gw_b, gb_b;
-    const M y_a = run(true, gx_a, gw_a, gb_a), y_b = run(false, gx_b, gw_b, gb_b);
+    const M y_a = run(fused, gx_a, gw_a, gb_a), y_b = run(reference, gx_b, gw_b, gb_b);
     CHECK((y_a.array() == y_b.array()).all());
     CHECK((gx_a.array() == gx_b.array()).all());
     CHECK((gw_a.array() == gw_b.array()).all());
     CHECK((gb_a.array() == gb_b.array()).all());
+    zeros += (y_a.array() == 0).count();
   }
+  return zeros;
+}
+
+TEST_CASE("affine(x, w, b) is matmul(x, w) + b bit for bit, forward and backward") {
+  apes::Rng rng(17);
+  check_same_layer(
+      rng, [](V x, V w, V b) { return affine(x, w, b); },
+      [](V x, V w, V b) { return matmul(x, w) + b; });
   apes::Rng r2(18);
   M a = random(r2, 6, 4), w = random(r2, 4, 3), b = random(r2, 1, 3);
   CHECK(check([&](T&, Leaves v) { return sum(square(affine(v[0], v[1], v[2]))); }, {&a, &w, &b}) <
         kTol);
+}
+
+TEST_CASE("affine_relu(x, w, b) is relu(affine(x, w, b)) bit for bit, forward and backward") {
+  apes::Rng rng(19);
+  const Index zeros = check_same_layer(
+      rng, [](V x, V w, V b) { return affine_relu(x, w, b); },
+      [](V x, V w, V b) { return relu(affine(x, w, b)); });
+  CHECK(zeros > 20);  // many units are off, so the ReLU's gradient mask is exercised
+  apes::Rng r2(20);
+  M a = random(r2, 6, 4), w = random(r2, 4, 3), b = random(r2, 1, 3);
+  CHECK(check([&](T&, Leaves v) { return sum(square(affine_relu(v[0], v[1], v[2]))); },
+              {&a, &w, &b}) < kTol);
 }
 
 TEST_CASE("affine with mismatched shapes names the op and the shapes") {
@@ -198,4 +220,7 @@ TEST_CASE("affine with mismatched shapes names the op and the shapes") {
   CHECK_THROWS_WITH(affine(x, w, t.constant(M::Ones(2, 2))),
                     Catch::Contains("b must be 1 x 2") && Catch::Contains("2x2"));
   CHECK_NOTHROW(affine(x, w, t.constant(M::Ones(1, 2))));
+  CHECK_THROWS_WITH(
+      affine_relu(x, t.constant(M::Ones(5, 2)), t.constant(M::Ones(1, 2))),
+      Catch::Contains("affine_relu") && Catch::Contains("3x4") && Catch::Contains("5x2"));
 }

@@ -136,9 +136,9 @@ class DoubleCritic {
         for (std::size_t l = 1; l < layers.size(); ++l) {
           ad::gemm(h2_, h_, ad::Trans::No, layers[l].weight.value, ad::Trans::No, S(1), false,
                    gemm_ws_);
-          h2_.rowwise() += layers[l].bias.value.row(0);
-          nn::activate_inplace(
-              l + 1 == layers.size() ? net.config().output : net.config().activation, h2_);
+          nn::add_bias_activate(
+              l + 1 == layers.size() ? net.config().output : net.config().activation, h2_,
+              layers[l].bias.value);
           std::swap(h_, h2_);
         }
         out[i].col(z) = h_.col(0);
@@ -185,8 +185,8 @@ class DoubleCritic {
     for (std::size_t l = 0; l < layers.size(); ++l) {
       const auto w = tape.var(tape.push_view(layers[l].weight.value));
       const auto b = tape.var(tape.push_view(layers[l].bias.value));
-      x = nn::activate(l + 1 == layers.size() ? net.config().output : net.config().activation,
-                       ad::matmul(x, w) + b);
+      x = nn::affine_activate(
+          l + 1 == layers.size() ? net.config().output : net.config().activation, x, w, b);
     }
     return x;
   }

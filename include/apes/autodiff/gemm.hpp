@@ -330,10 +330,12 @@ void gemm_panel(Index m, Index n, Index k, const S* a, Index lda, const S* b, In
 #ifdef APES_AD_OWN_GEMM
   if constexpr (own_kernel_applies<S, TA, TB>()) {
     const GemmKernel kernel = gemm_kernel();
-    // Where apes's kernel is no faster (bench_gemm_kernel), Eigen's runs: a depth under 8 (the
-    // kernel's stores dominate), and a transposed B (its copy) unless C has rows enough to share
-    // the copy and the kernel runs at AVX-512's width. Either way the bits are the same.
-    const bool worth = k >= 8 && (TB == Trans::No || (kernel == GemmKernel::avx512 && m >= 16));
+    // Where apes's kernel is no faster (bench_gemm_kernel), Eigen's runs: a depth under 8 at
+    // AVX2's width (the kernel's stores dominate; at AVX-512's, 0.4-0.65x of Eigen's time), and a
+    // transposed B (its copy) unless C has rows enough to share the copy and the kernel runs at
+    // AVX-512's width. Either way the bits are the same.
+    const bool worth = (k >= 8 || kernel == GemmKernel::avx512) &&
+                       (TB == Trans::No || (kernel == GemmKernel::avx512 && m >= 16));
     if (kernel != GemmKernel::eigen && worth) {
       // Every column but the last few (fewer than 4, Eigen's scalar path) goes to apes's kernel,
       // which sums each element as Eigen's would; the rest to Eigen's as a product of their own:
@@ -350,8 +352,7 @@ void gemm_panel(Index m, Index n, Index k, const S* a, Index lda, const S* b, In
           // B is stored n x k: op(B)(k, j) = b[j * ldb + k]; copy the columns apes's kernel reads.
           const Index w = paths.split;
           S* t = blocking.transposed(std::size_t(k * w));
-          for (Index j = 0; j < w; ++j)
-            for (Index kk = 0; kk < k; ++kk) t[kk * w + j] = b[j * ldb + kk];
+          transpose_into(b, ldb, w, k, t);
           bk = t;
           ldbk = w;
         }

@@ -27,7 +27,9 @@
 #include <algorithm>
 #include <atomic>
 #include <cstdlib>
+#include <cstring>
 #include <string_view>
+#include <type_traits>
 
 #include "apes/core/types.hpp"
 
@@ -214,6 +216,43 @@ void narrow_tile(Index kn, const float* a, AStride sa, const float* b, Index ldb
   }
 }
 
+/// t(kk, j) = b[j * ldb + kk] for j < w, kk < k (t row-major, w wide): a transposed B copied to
+/// the stored form the kernel reads, in 8 x 8 blocks through AVX registers (a copy: no bits).
+inline void transpose_into(const float* b, Index ldb, Index w, Index k, float* t) {
+  Index j = 0;
+  for (; j + 8 <= w; j += 8) {
+    Index kk = 0;
+    for (; kk + 8 <= k; kk += 8) {
+      __m256 r[8];
+      APES_UNROLL
+      for (int i = 0; i < 8; ++i) r[i] = _mm256_loadu_ps(b + (j + i) * ldb + kk);
+      // Pairs, then quads, then the 128-bit halves: row i of the result is column i of r.
+      __m256 u[8], v[8];
+      APES_UNROLL
+      for (int i = 0; i < 8; i += 2) {
+        u[i] = _mm256_unpacklo_ps(r[i], r[i + 1]);
+        u[i + 1] = _mm256_unpackhi_ps(r[i], r[i + 1]);
+      }
+      APES_UNROLL
+      for (int i = 0; i < 8; i += 4) {
+        v[i] = _mm256_shuffle_ps(u[i], u[i + 2], _MM_SHUFFLE(1, 0, 1, 0));
+        v[i + 1] = _mm256_shuffle_ps(u[i], u[i + 2], _MM_SHUFFLE(3, 2, 3, 2));
+        v[i + 2] = _mm256_shuffle_ps(u[i + 1], u[i + 3], _MM_SHUFFLE(1, 0, 1, 0));
+        v[i + 3] = _mm256_shuffle_ps(u[i + 1], u[i + 3], _MM_SHUFFLE(3, 2, 3, 2));
+      }
+      APES_UNROLL
+      for (int i = 0; i < 4; ++i) {
+        _mm256_storeu_ps(t + (kk + i) * w + j, _mm256_permute2f128_ps(v[i], v[i + 4], 0x20));
+        _mm256_storeu_ps(t + (kk + i + 4) * w + j, _mm256_permute2f128_ps(v[i], v[i + 4], 0x31));
+      }
+    }
+    for (; kk < k; ++kk)
+      for (Index i = 0; i < 8; ++i) t[kk * w + j + i] = b[(j + i) * ldb + kk];
+  }
+  for (; j < w; ++j)
+    for (Index kk = 0; kk < k; ++kk) t[kk * w + j] = b[j * ldb + kk];
+}
+
 /// Register blocks: AVX2 4 rows x 3 packets (12 accumulators of 16 registers, Eigen's own
 /// 24 x 4), AVX-512 6 rows x 4 packets (24 of 32).
 inline constexpr int kAvx2Rows = 4, kAvx2Packets = 3, kAvx512Rows = 6, kAvx512Packets = 4;
@@ -251,6 +290,66 @@ struct Lanes {
   static void store_last(Mask m, float* p, T x) { _mm512_mask_storeu_ps(p, m, x); }
 };
 #include "apes/autodiff/gemm_tile-inl.hpp"
+
+/// Eigen's 1-packet path for R rows in its groups of 4 (narrow_tile<true, 4, Lanes8>'s sums) of
+/// A as stored, where A(i, k) and A(i, k + 1) are adjacent, at twice the width: one register holds
+/// a row's even and odd partial sums side by side (lane 2j the even depth steps of column j, lane
+/// 2j + 1 its odd ones), multiplied by B's depth steps interleaved the same way (for even k,
+/// B(k, j) at bp[8k + 2j] and B(k + 1, j) beside it) and by A(i, k), A(i, k + 1) broadcast as a
+/// pair.
+/// Every lane sums what narrow_tile's lane j of `even` or of `odd` sums, in the same order; the
+/// two are added (even + odd), then the rest of the depth follows in plain order at 8 lanes.
+template <int R>
+void paired_tile(Index kn, Index peeled, const float* a, Index lda, const float* bp,
+                 const float* b, Index ldb, float* c, Index ldc, float alpha, bool load_c) {
+  __m512 acc[R];
+  APES_UNROLL
+  for (int r = 0; r < R; ++r) acc[r] = _mm512_setzero_ps();
+  for (Index k = 0; k < peeled; k += 2) {
+    const __m512 w = _mm512_load_ps(bp + 8 * k);
+    APES_UNROLL
+    for (int r = 0; r < R; ++r) {
+      double pair;  // A(i, k) and A(i, k + 1)
+      std::memcpy(&pair, a + r * lda + k, sizeof pair);
+      acc[r] = _mm512_fmadd_ps(w, _mm512_castpd_ps(_mm512_set1_pd(pair)), acc[r]);
+    }
+  }
+  const __m512i evens = _mm512_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14, 0, 0, 0, 0, 0, 0, 0, 0);
+  const __m512i odds = _mm512_setr_epi32(1, 3, 5, 7, 9, 11, 13, 15, 0, 0, 0, 0, 0, 0, 0, 0);
+  const __m256 al = Lanes8::set1(alpha);
+  APES_UNROLL
+  for (int r = 0; r < R; ++r) {
+    __m256 s = _mm512_castps512_ps256(_mm512_add_ps(_mm512_permutexvar_ps(evens, acc[r]),
+                                                    _mm512_permutexvar_ps(odds, acc[r])));
+    for (Index k = peeled; k < kn; ++k)
+      s = Lanes8::fma(Lanes8::load(b + k * ldb), Lanes8::set1(a[r * lda + k]), s);
+    float* p = c + r * ldc;
+    Lanes8::store(p, Lanes8::fma(s, al, load_c ? Lanes8::load(p) : Lanes8::zero()));
+  }
+}
+
+/// The rows of narrow_columns<Lanes8> that Eigen splits (its groups of 4), of A as stored, by
+/// paired_tile: 8 rows at a time, then a last group of 4. Returns the number of rows done (m
+/// rounded down to 4), or 0 when the depth block is too deep for the interleaved copy of B.
+inline Index paired_rows(Index m, Index kn, const float* a, Index lda, const float* b, Index ldb,
+                         float* c, Index ldc, float alpha, bool load_c) {
+  constexpr Index kMaxPeeled = 512;  // a depth block is at most kc (gemm.hpp: 288 floats)
+  const Index peeled = kn & ~Index(7);
+  if (peeled > kMaxPeeled) return 0;
+  alignas(64) float bp[8 * kMaxPeeled];
+  for (Index k = 0; k < peeled; k += 2)
+    for (Index j = 0; j < 8; ++j) {
+      bp[8 * k + 2 * j] = b[k * ldb + j];
+      bp[8 * k + 2 * j + 1] = b[(k + 1) * ldb + j];
+    }
+  const Index groups = m / 4 * 4;
+  Index i0 = 0;
+  for (; i0 + 8 <= groups; i0 += 8)
+    paired_tile<8>(kn, peeled, a + i0 * lda, lda, bp, b, ldb, c + i0 * ldc, ldc, alpha, load_c);
+  if (i0 < groups)
+    paired_tile<4>(kn, peeled, a + i0 * lda, lda, bp, b, ldb, c + i0 * ldc, ldc, alpha, load_c);
+  return groups;
+}
 }  // namespace avx512
 #if defined(__clang__)
 #pragma clang attribute pop
@@ -259,11 +358,17 @@ struct Lanes {
 #endif
 
 /// Columns [j0, j0 + width of L) of C, every row, by Eigen's 1-packet or half-packet path.
+/// With `paired` (the AVX-512 kernel, 8-lane packets, A as stored) the split rows go to
+/// avx512::paired_rows, which gives the same bits at twice the width.
 template <class L>
 void narrow_columns(Index m, Index kn, const float* a, AStride sa, const float* b, Index ldb,
-                    float* c, Index ldc, float alpha, bool load_c) {
+                    float* c, Index ldc, float alpha, bool load_c, bool paired = false) {
   const Index groups = m / 4 * 4;
-  for (Index i0 = 0; i0 < groups; i0 += 4)
+  Index i0 = 0;
+  if constexpr (std::is_same_v<L, Lanes8>)
+    if (paired && sa.depth == 1)
+      i0 = avx512::paired_rows(m, kn, a, sa.row, b, ldb, c, ldc, alpha, load_c);
+  for (; i0 < groups; i0 += 4)
     narrow_tile<true, 4, L>(kn, a + i0 * sa.row, sa, b, ldb, c + i0 * ldc, ldc, alpha, load_c);
   for (Index i0 = groups; i0 < m; ++i0)
     narrow_tile<false, 1, L>(kn, a + i0 * sa.row, sa, b, ldb, c + i0 * ldc, ldc, alpha,
@@ -314,7 +419,7 @@ inline void own_gemm(GemmKernel kernel, Index m, const ColumnPaths& paths, Index
       }
     }
     if (paths.one_packet > p)
-      narrow_columns<Lanes8>(m, kn, ak, sa, bk + p, ldb, c + p, ldc, alpha, load_c);
+      narrow_columns<Lanes8>(m, kn, ak, sa, bk + p, ldb, c + p, ldc, alpha, load_c, wide);
     if (paths.split > paths.one_packet)
       narrow_columns<Lanes4>(m, kn, ak, sa, bk + paths.one_packet, ldb, c + paths.one_packet, ldc,
                              alpha, load_c);

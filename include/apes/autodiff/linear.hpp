@@ -10,10 +10,13 @@
 // affine(x, w, b) = x w + b (b a 1 x out row added to every row) is one node for a layer's
 // product and bias: the same operations as matmul(x, w) + b, in the same order, so the same bits,
 // without the sum's copy of the product forward and the product's copy of G backward.
+// affine_relu(x, w, b) = relu(x w + b) is one node likewise: relu(affine(x, w, b))'s operations,
+// with the bias and the ReLU in one pass forward and the ReLU's gradient taken in place.
 #pragma once
 
 #include <array>
 
+#include "apes/autodiff/activations.hpp"
 #include "apes/autodiff/elementwise.hpp"
 #include "apes/autodiff/gemm.hpp"
 #include "apes/autodiff/tape.hpp"
@@ -79,6 +82,32 @@ void affine_backward(Tape<S>& t, Node<S>& n) {
   }
 }
 
+/// relu(affine)'s backward: the ReLU's gradient g where y > 0, else 0 (the relu node's, written
+/// over the node's own adjoint, which nothing reads after this step), then affine's.
+template <class S>
+void affine_relu_backward(Tape<S>& t, Node<S>& n) {
+  Matrix<S>& g = n.grad();
+  g = g.binaryExpr(n.value, ReluGradFunctor<S>());
+  affine_backward(t, n);
+}
+
+template <class S>
+Node<S>& push_affine(BackwardFn<S> backward, Var<S> x, Var<S> w, Var<S> b, const char* name) {
+  Tape<S>& t = detail::tape_of(x, name);
+  t.own(w, name);
+  t.own(b, name);
+  if (x.cols() != w.rows())
+    detail::fail(name, "inner dimensions differ: x is " + detail::shape_str(x.value()) + ", w is " +
+                           detail::shape_str(w.value()));
+  if (b.rows() != 1 || b.cols() != w.cols())
+    detail::fail(name, "b must be 1 x " + std::to_string(w.cols()) + " (w is " +
+                           detail::shape_str(w.value()) + "), not " + detail::shape_str(b.value()));
+  const std::array<Var<S>, 3> ops{x, w, b};
+  Node<S>& n = t.push_many(backward, std::span<const Var<S>>(ops), name);
+  gemm(n.value, x.value(), Trans::No, w.value(), Trans::No, S(1), false, t.gemm_workspace());
+  return n;
+}
+
 }  // namespace detail
 
 /// op(a) op(b), where op transposes an operand given Trans::Yes.
@@ -113,21 +142,17 @@ Var<S> matmul(Var<S> a, Var<S> b) {
 /// x w + b, with b a 1 x w.cols() row added to every row of x w (see the file comment).
 template <class S>
 Var<S> affine(Var<S> x, Var<S> w, Var<S> b) {
-  Tape<S>& t = detail::tape_of(x, "affine");
-  t.own(w, "affine");
-  t.own(b, "affine");
-  if (x.cols() != w.rows())
-    detail::fail("affine", "inner dimensions differ: x is " + detail::shape_str(x.value()) +
-                               ", w is " + detail::shape_str(w.value()));
-  if (b.rows() != 1 || b.cols() != w.cols())
-    detail::fail("affine", "b must be 1 x " + std::to_string(w.cols()) + " (w is " +
-                               detail::shape_str(w.value()) + "), not " +
-                               detail::shape_str(b.value()));
-  const std::array<Var<S>, 3> ops{x, w, b};
-  Node<S>& n = t.push_many(&detail::affine_backward<S>, std::span<const Var<S>>(ops), "affine");
-  gemm(n.value, x.value(), Trans::No, w.value(), Trans::No, S(1), false, t.gemm_workspace());
+  Node<S>& n = detail::push_affine(&detail::affine_backward<S>, x, w, b, "affine");
   n.value.rowwise() += b.value().row(0);
-  return t.var(n);
+  return detail::tape_of(x, "affine").var(n);
+}
+
+/// relu(x w + b), the bits of relu(affine(x, w, b)) (see the file comment).
+template <class S>
+Var<S> affine_relu(Var<S> x, Var<S> w, Var<S> b) {
+  Node<S>& n = detail::push_affine(&detail::affine_relu_backward<S>, x, w, b, "affine_relu");
+  n.value = (n.value.rowwise() + b.value().row(0)).array().max(S(0)).matrix();
+  return detail::tape_of(x, "affine_relu").var(n);
 }
 
 }  // namespace apes::ad

@@ -24,6 +24,8 @@
                                              GemmWorkspace<S>&);                              \
   KEYWORD Var<S> matmul<S>(Var<S>, Var<S>, Trans, Trans);                                     \
   KEYWORD Var<S> matmul<S>(Var<S>, Var<S>);                                                   \
+  KEYWORD Var<S> affine<S>(Var<S>, Var<S>, Var<S>);                                           \
+  KEYWORD Var<S> affine_relu<S>(Var<S>, Var<S>, Var<S>);                                      \
   KEYWORD Var<S> operator+<S>(Var<S>, Var<S>);                                                \
   KEYWORD Var<S> operator-<S>(Var<S>, Var<S>);                                                \
   KEYWORD Var<S> operator*<S>(Var<S>, Var<S>);                                                \

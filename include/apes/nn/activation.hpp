@@ -36,6 +36,14 @@ ad::Var<S> activate(Activation a, ad::Var<S> x) {
   return x;
 }
 
+/// activation(x w + b) on the tape: one node for ReLU (ad::affine_relu), else the activation of
+/// ad::affine; the bits of activate(a, ad::affine(x, w, b)) either way.
+template <class S>
+ad::Var<S> affine_activate(Activation a, ad::Var<S> x, ad::Var<S> w, ad::Var<S> b) {
+  if (a == Activation::Relu) return ad::affine_relu(x, w, b);
+  return activate(a, ad::affine(x, w, b));
+}
+
 /// Applies the activation in place (tape-free inference path; no allocation).
 template <class S>
 void activate_inplace(Activation a, Matrix<S>& x) {
@@ -49,6 +57,18 @@ void activate_inplace(Activation a, Matrix<S>& x) {
       x = math::tanh(x.array()).matrix();
       return;
   }
+}
+
+/// x <- a(x + bias) with bias (1 x cols) added to every row: one pass for ReLU and None, the
+/// same operations as `x.rowwise() += bias; activate_inplace(a, x)`.
+template <class S>
+void add_bias_activate(Activation a, Matrix<S>& x, const Matrix<S>& bias) {
+  if (a == Activation::Relu) {
+    x = (x.rowwise() + bias.row(0)).cwiseMax(S(0));
+    return;
+  }
+  x.rowwise() += bias.row(0);
+  activate_inplace(a, x);
 }
 
 }  // namespace apes::nn

@@ -9,6 +9,7 @@
 #include "apes/core/error.hpp"
 #include "apes/core/rng.hpp"
 #include "apes/core/types.hpp"
+#include "apes/nn/activation.hpp"
 #include "apes/nn/init.hpp"
 #include "apes/nn/parameter.hpp"
 
@@ -32,14 +33,16 @@ struct Linear {
   Index out() const { return weight.cols(); }
 
   /// Batched forward on the tape: x is n x in, the result n x out.
-  ad::Var<S> forward(ad::Tape<S>& tape, ad::Var<S> x) {
-    return ad::affine(x, weight.on(tape), bias.on(tape));
+  ad::Var<S> forward(ad::Tape<S>& tape, ad::Var<S> x, Activation activation = Activation::None) {
+    return affine_activate(activation, x, weight.on(tape), bias.on(tape));
   }
 
   /// Tape-free forward into `y` (resized to n x out). Repeated calls with one batch size
   /// allocate nothing: a batch goes through the autodiff's gemm with the caller's persistent
   /// workspace, a single row through Eigen's matrix-vector product (which needs no buffer).
-  void forward(const Matrix<S>& x, Matrix<S>& y, ad::GemmWorkspace<S>& ws) const {
+  /// With `activation`, y = activation(x W + b), the bias and the activation in one pass.
+  void forward(const Matrix<S>& x, Matrix<S>& y, ad::GemmWorkspace<S>& ws,
+               Activation activation = Activation::None) const {
     if (x.cols() != in())
       throw Error("Linear '" + weight.name + "': input has " + std::to_string(x.cols()) +
                   " columns, expected " + std::to_string(in()));
@@ -49,7 +52,7 @@ struct Linear {
     } else {
       ad::gemm(y, x, ad::Trans::No, weight.value, ad::Trans::No, S(1), false, ws);
     }
-    y.rowwise() += bias.value.row(0);
+    add_bias_activate(activation, y, bias.value);
   }
 
   ParameterList<S> parameters() { return {&weight, &bias}; }

@@ -70,7 +70,7 @@ class Mlp {
   ad::Var<S> forward(ad::Tape<S>& tape, ad::Var<S> x) {
     check(!layers_.empty(), "Mlp: forward on a default-constructed network");
     for (std::size_t l = 0; l < layers_.size(); ++l)
-      x = activate(activation_of(l), layers_[l].forward(tape, x));
+      x = layers_[l].forward(tape, x, activation_of(l));
     return x;
   }
 
@@ -78,12 +78,9 @@ class Mlp {
   const Matrix<S>& forward(const Matrix<S>& x, MlpWorkspace<S>& ws) const {
     check(!layers_.empty(), "Mlp: forward on a default-constructed network");
     if (ws.layers.size() != layers_.size()) ws.layers.resize(layers_.size());
-    layers_[0].forward(x, ws.layers[0], ws.gemm);
-    activate_inplace(activation_of(0), ws.layers[0]);
-    for (std::size_t l = 1; l < layers_.size(); ++l) {
-      layers_[l].forward(ws.layers[l - 1], ws.layers[l], ws.gemm);
-      activate_inplace(activation_of(l), ws.layers[l]);
-    }
+    layers_[0].forward(x, ws.layers[0], ws.gemm, activation_of(0));
+    for (std::size_t l = 1; l < layers_.size(); ++l)
+      layers_[l].forward(ws.layers[l - 1], ws.layers[l], ws.gemm, activation_of(l));
     return ws.layers.back();
   }
 
