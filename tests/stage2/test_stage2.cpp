@@ -156,6 +156,76 @@ TEST_CASE("stage 2 loads a prior that dropped its validity flags as stage 1 trai
   std::filesystem::remove_all(dir);
 }
 
+/// The rows of a first layer's weight (inputs x units) at the validity flags of igf I's input, as
+/// one matrix (0 rows when I has no flags). The first layer is the parameter named "*.0.weight"
+/// with a row per input first (a critic's: then a row per action component).
+template <class I>
+apes::Matrix<apes::Real> flag_rows(const apes::nn::ParameterList<apes::Real>& params) {
+  const auto layout = apes::igf::Input<I, E>::layout();
+  for (const auto* p : params) {
+    if (!p->name.ends_with(".0.weight") || p->value.rows() < apes::Index(layout.size())) continue;
+    apes::Matrix<apes::Real> out(0, p->value.cols());
+    for (std::size_t j = 0; j < layout.size(); ++j)
+      if (layout[j].part == apes::InputPart::valid) {
+        out.conservativeResize(out.rows() + 1, Eigen::NoChange);
+        out.row(out.rows() - 1) = p->value.row(apes::Index(j));
+      }
+    return out;
+  }
+  FAIL("no first layer with a row per input among the parameters");
+  return {};
+}
+
+TEST_CASE("validity flags dropped: no gradient reaches pi's or the critic's flag inputs") {
+  // A first layer's rows at inputs that are always 0 get no gradient, so Adam leaves them as
+  // they were initialised: trained runs are compared with untrained twins of the same seed.
+  auto stage1_rows = [](const std::string& flags, bool trained) {
+    apes::Stage1Config c = apes::stage1_preset("smoke");
+    c.seed = 3;
+    c.policy_validity_flags = flags;
+    Stage1Trainer t(c);
+    if (trained) t.train();
+    return flag_rows<Stage1Trainer::HighIgf>(t.policy().high().all_parameters());
+  };
+  REQUIRE(stage1_rows("drop", false).rows() > 0);
+  CHECK(stage1_rows("drop", true) == stage1_rows("drop", false));
+  CHECK(stage1_rows("keep", true) != stage1_rows("keep", false));
+
+  using T = apes::paper::CorridorTransfer<apes::methods::Apes>;
+  auto stage2_rows = [](const std::string& flags, bool trained) {
+    apes::Stage2Config c = apes::paper::stage2_preset("smoke", "sparse-2");
+    c.seed = 2;
+    c.validity_flags = flags;
+    T t(c, E::transfer_task("sparse-2"), &stage1());
+    if (trained) t.train();
+    return std::pair{flag_rows<T::HighIgf>(t.policy().high().all_parameters()),
+                     flag_rows<T::CriticIgf>(t.critic().online(0).parameters())};
+  };
+  const auto before = stage2_rows("drop", false), after = stage2_rows("drop", true);
+  REQUIRE(before.first.rows() > 0);
+  REQUIRE(before.second.rows() > 0);
+  CHECK(after.first == before.first);
+  CHECK(after.second == before.second);
+  const auto kept_before = stage2_rows("keep", false), kept_after = stage2_rows("keep", true);
+  CHECK(kept_after.first != kept_before.first);
+  CHECK(kept_after.second != kept_before.second);
+}
+
+TEST_CASE("stage 2 reuses stage 1's modules with the validity flags they were trained with") {
+  apes::Stage1Config c = apes::stage1_preset("smoke");
+  c.policy_validity_flags = "drop";
+  CHECK(apes::Stage1Modules::of(c, "dir").drop_policy_flags);
+  c.policy_validity_flags = "keep";
+  CHECK(!apes::Stage1Modules::of(c, "dir").drop_policy_flags);
+  c.policy_validity_flags = "sometimes";
+  REQUIRE(c.validate());
+  CHECK_THAT(*c.validate(), Catch::Contains("policy_validity_flags"));
+  apes::Stage2Config s = apes::paper::stage2_preset("smoke", "sparse-2");
+  s.validity_flags = "no";
+  REQUIRE(s.validate());
+  CHECK_THAT(*s.validate(), Catch::Contains("validity_flags must be keep or drop"));
+}
+
 TEST_CASE("the same seed gives the same stage-2 run, another seed another") {
   auto run = [](std::uint64_t seed) {
     apes::Stage2Config c = apes::paper::stage2_preset("smoke", "semi-sparse-4");

@@ -65,7 +65,9 @@ Stage1<E, PolicySpec, Methods...>::Stage1(const Stage1Config& config, E environm
           "Stage1Config: high_depth " + std::to_string(config.high_depth) +
               " is not the policy's compile-time pi^H depth " + std::to_string(HighIgf::depth));
   Rng init(config.seed, 2);
-  policy_ = Policy(module(config.high_hidden), module(config.low_hidden, true), init, "pi");
+  ModuleConfig high = module(config.high_hidden), low = module(config.low_hidden, true);
+  high.drop_validity_flags = low.drop_validity_flags = config.policy_validity_flags == "drop";
+  policy_ = Policy(high, low, init, "pi");
   std::apply([&](auto&... slot) { (init_slot(slot, init), ...); }, priors_);
   batch_.template add_input<HighIgf>();
   batch_.template add_input<LowIgf>();

@@ -64,9 +64,13 @@ struct Stage1Config {
   std::string prior_input_scale = "none";
   // Every prior's validity flags (env/history.hpp): "keep" (ours: one flag per block says whether
   // its action is real) or "drop" (the paper's input, zero padding alone: a fixed window
-  // multiplies the flags by 0, the attention mask leaves them outside its support). pi^H, pi^L
-  // and stage 2's policy and critic keep theirs. docs/fidelity.md section 8.
+  // multiplies the flags by 0, the attention mask leaves them outside its support).
+  // docs/fidelity.md section 8.
   std::string prior_validity_flags = "keep";
+  // pi^H's and pi^L's validity flags, the same choice for the policy being cloned (stage 2
+  // reuses these modules with the setting they were trained with; its own new networks follow
+  // Stage2Config::validity_flags). docs/fidelity.md section 9.
+  std::string policy_validity_flags = "keep";
 
   // --- optimisation (table "Behavioural Cloning Setup") ---------------------------------------
   double lr = 3e-4;             // pi and every prior network (paper 3e-4)
@@ -107,6 +111,8 @@ struct Stage1Config {
       return "prior_input_scale must be none or layout";
     if (prior_validity_flags != "keep" && prior_validity_flags != "drop")
       return "prior_validity_flags must be keep or drop";
+    if (policy_validity_flags != "keep" && policy_validity_flags != "drop")
+      return "policy_validity_flags must be keep or drop";
     if (!(low_log_std_min < low_log_std_max))
       return "low_log_std_min must be below low_log_std_max";
     if (!(prior_log_std_min < prior_log_std_max))
@@ -171,6 +177,10 @@ struct Stage1Config {
         field("prior_validity_flags", &C::prior_validity_flags,
               "every prior's validity flags: keep (ours) or drop (the paper's zero padding alone; "
               "outside the attention mask's support)",
+              one_of{"keep", "drop"}),
+        field("policy_validity_flags", &C::policy_validity_flags,
+              "pi^H's and pi^L's validity flags: keep (ours) or drop (the paper's zero padding "
+              "alone: multiplied by 0)",
               one_of{"keep", "drop"}),
         field("lr", &C::lr,
               "Adam learning rate of pi and the priors (paper 3e-4; 0 would train nothing)",

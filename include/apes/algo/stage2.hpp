@@ -319,6 +319,16 @@ class Stage2 {
 
   void policy_step(const Forward& f, const MatrixR& x, const MatrixR& valid);
 
+  /// The critic's input: the batch's CriticIgf rows, with the validity flags multiplied by 0
+  /// under validity_flags "drop" (a copy; otherwise the batch's own matrix).
+  const MatrixR& critic_input() {
+    const MatrixR& x = batch_.template input<CriticIgf>();
+    if (critic_flag_cols_.empty()) return x;
+    critic_x_ = x;
+    for (const Index j : critic_flag_cols_) critic_x_.col(j).setZero();
+    return critic_x_;
+  }
+
   void push_return(double r) {
     recent_[recent_next_ % recent_.size()] = r;
     ++recent_next_;
@@ -347,7 +357,8 @@ class Stage2 {
   data::Episode<E> episode_, eval_episode_;
   std::vector<std::size_t> sample_;
   ad::Tape<Real> tape_;
-  MatrixR exec_a_, xa_, q1_, q2_, value1_, value2_;
+  MatrixR exec_a_, xa_, q1_, q2_, value1_, value2_, critic_x_;
+  std::vector<Index> critic_flag_cols_;  // the critic input's validity flags, when dropped
   MatrixR reward_, log_mu_, ratio_, targets_, scratch_, traces_, y_, qz_;
   std::vector<MatrixR> eps_, uz_, az_;
   std::array<MatrixR, 2> lq_;

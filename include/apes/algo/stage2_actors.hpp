@@ -162,9 +162,12 @@ class HierarchicalBase {
     check(!config.pretrained_high_level || stage1 != nullptr,
           "pretrained_high_level reuses stage 1's pi^H: give the stage-1 run (--from)");
     // Table 5's covariate-shift variant starts pi^H from stage 1's (and trains it); pi^H then
-    // has stage 1's sizes.
-    return actor_detail::module(config.pretrained_high_level ? stage1->high_hidden
-                                                             : config.high_hidden);
+    // has stage 1's sizes and stage 1's validity flags.
+    ModuleConfig m = actor_detail::module(config.pretrained_high_level ? stage1->high_hidden
+                                                                       : config.high_hidden);
+    m.drop_validity_flags =
+        config.pretrained_high_level ? stage1->drop_policy_flags : config.validity_flags == "drop";
+    return m;
   }
 
   Net pi_;
@@ -188,8 +191,9 @@ class FrozenLowActor : public HierarchicalBase<E, PolicySpec> {
   FrozenLowActor() = default;
   FrozenLowActor(const Stage2Config& config, const Stage1Modules* stage1, Rng& init,
                  std::string_view) {
-    const ModuleConfig low =
+    ModuleConfig low =
         actor_detail::module(stage1->low_hidden, stage1->low_log_std_min, stage1->low_log_std_max);
+    low.drop_validity_flags = stage1->drop_policy_flags;  // as stage 1 trained it
     this->build(Base::high_module(config, stage1), low, init, config, stage1);
     nn::load_parameters(stage1->checkpoint / "pi_l.params", this->pi_.low().all_parameters());
   }
@@ -246,8 +250,9 @@ class HierarchicalActor : public HierarchicalBase<E, PolicySpec> {
   HierarchicalActor() = default;
   HierarchicalActor(const Stage2Config& config, const Stage1Modules* stage1, Rng& init,
                     std::string_view) {
-    const ModuleConfig low =
+    ModuleConfig low =
         actor_detail::module(config.low_hidden, config.low_log_std_min, config.low_log_std_max);
+    low.drop_validity_flags = config.validity_flags == "drop";
     this->build(Base::high_module(config, stage1), low, init, config, stage1);
   }
 
@@ -332,9 +337,10 @@ class FlatActor {
     check(!config.pretrained_high_level,
           "method " + std::string(method) +
               " has no high level to take from stage 1 (pretrained_high_level)");
-    pi_ =
-        Net(actor_detail::module(config.low_hidden, config.low_log_std_min, config.low_log_std_max),
-            init, "pi");
+    ModuleConfig m =
+        actor_detail::module(config.low_hidden, config.low_log_std_min, config.low_log_std_max);
+    m.drop_validity_flags = config.validity_flags == "drop";
+    pi_ = Net(m, init, "pi");
   }
 
   Net& net() { return pi_; }

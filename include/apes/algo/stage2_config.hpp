@@ -70,6 +70,11 @@ struct Stage2Config {
   bool bootstrap_time_limit = false;   // true: a time-limit end bootstraps from V(x_L) (issue 5,
                                        // DESIGN.md); false: it ends the return like a terminal
                                        // state, every preset's default (docs/deviations.md)
+  // The validity flags of the networks stage 2 makes (a new pi^H, pi^L or flat pi, and the
+  // critic): "keep" (ours) or "drop" (the paper's zero padding alone: multiplied by 0). Modules
+  // reused from stage 1 keep the setting they were trained with (its policy_validity_flags).
+  // docs/fidelity.md section 9.
+  std::string validity_flags = "keep";
 
   // --- evaluation and output ------------------------------------------------------------------
   std::int64_t eval_every = 5000;    // env steps between learning-curve evaluations
@@ -92,6 +97,8 @@ struct Stage2Config {
       return "warmup_steps must lie in [0, env_steps)";
     if (!(low_log_std_min < low_log_std_max))
       return "low_log_std_min must be below low_log_std_max";
+    if (validity_flags != "keep" && validity_flags != "drop")
+      return "validity_flags must be keep or drop";
     return std::nullopt;
   }
 
@@ -159,6 +166,10 @@ struct Stage2Config {
               in_range(0.5, 0.999999)),
         field("bootstrap_time_limit", &C::bootstrap_time_limit,
               "a time-limit end bootstraps from V(x_L) (false: no bootstrap, as a terminal end)"),
+        field("validity_flags", &C::validity_flags,
+              "the validity flags of stage 2's new networks (policy and critic): keep (ours) or "
+              "drop (the paper's zero padding alone)",
+              one_of{"keep", "drop"}),
         field("eval_every", &C::eval_every, "env steps between learning-curve points", positive{}),
         field("curve_episodes", &C::curve_episodes, "episodes per learning-curve point",
               positive{}),

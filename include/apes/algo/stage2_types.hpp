@@ -43,6 +43,7 @@ struct Stage1Modules {
   igf::MaskForm mask_form = igf::MaskForm::Rescaled;  // the attentive prior's mask
   bool scale_prior_inputs = false;                    // prior_input_scale "layout"
   bool drop_prior_flags = false;                      // prior_validity_flags "drop"
+  bool drop_policy_flags = false;                     // policy_validity_flags "drop"
 
   /// The modules of a stage-1 run with configuration `c` whose checkpoint is in `dir`.
   static Stage1Modules of(const Stage1Config& c, std::filesystem::path dir) {
@@ -58,6 +59,7 @@ struct Stage1Modules {
     m.mask_form = igf::mask_form(c.mask_form);
     m.scale_prior_inputs = c.prior_input_scale == "layout";
     m.drop_prior_flags = c.prior_validity_flags == "drop";
+    m.drop_policy_flags = c.policy_validity_flags == "drop";
     return m;
   }
 };

@@ -13,7 +13,7 @@ const Stage2Losses& Stage2<E, PolicySpec, FlatSpec, M>::update() {
   replay_.sample(sample_, rng_);
   batch_.assemble(replay_, sample_);
   gather_episodes();
-  const MatrixR& x = batch_.template input<CriticIgf>();
+  const MatrixR& x = critic_input();
   const MatrixR& valid = batch_.valid();
 
   // pi at every row (x_0 .. x_L of each episode): logits (and heads) on the policy tape.
