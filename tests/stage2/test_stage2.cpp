@@ -285,12 +285,18 @@ TEST_CASE("the paper's task values apply beneath each preset's own choices") {
   CHECK(stage2_preset("paper", "blocks-4").beta_u == 5e-4);
   CHECK(stage2_preset("paper", "sparse-2", false).env_steps == 1000000);
   // A task of your own: the environment-free preset with the default values is the paper's
-  // sparse-2 preset under another name, key for key.
+  // sparse-2 preset under another name, key for key, but for CorridorMaze's zero padding
+  // (docs/fidelity.md section 9): its tasks drop the validity flags, Stack's and yours keep them.
   for (const char* preset : {"paper", "quick", "smoke"}) {
     apes::Stage2Config own = apes::stage2_preset(preset, "my-task", {});
     apes::Stage2Config sparse = stage2_preset(preset, "sparse-2");
     CHECK(own.task == "my-task");
+    CHECK(own.validity_flags == "keep");
+    CHECK(sparse.validity_flags == "drop");
+    CHECK(stage2_preset(preset, "semi-sparse-4").validity_flags == "drop");
+    CHECK(stage2_preset(preset, "blocks-4").validity_flags == "keep");
     own.task = sparse.task;
+    own.validity_flags = sparse.validity_flags;
     CHECK(apes::io::to_json(own) == apes::io::to_json(sparse));
   }
   CHECK_THROWS_AS(stage2_preset("quick", ""), apes::Error);
@@ -299,15 +305,17 @@ TEST_CASE("the paper's task values apply beneath each preset's own choices") {
 
 TEST_CASE("the paper's stage-1 presets: Stack's depth and episodes over CorridorMaze's column") {
   for (const char* preset : {"paper", "quick", "smoke"}) {
-    // CorridorMaze's priors drop the validity flags (docs/fidelity.md section 8); the rest is
-    // the generic preset, which keeps them, as Stack does.
+    // CorridorMaze's priors and pi drop the validity flags (docs/fidelity.md sections 8 and 9);
+    // the rest is the generic preset, which keeps them, as Stack does.
     apes::Stage1Config corridor = apes::paper::stage1_preset(preset, "corridor");
     CHECK(corridor.prior_validity_flags == "drop");
-    corridor.prior_validity_flags = "keep";
+    CHECK(corridor.policy_validity_flags == "drop");
+    corridor.prior_validity_flags = corridor.policy_validity_flags = "keep";
     CHECK(apes::io::to_json(corridor) == apes::io::to_json(apes::stage1_preset(preset)));
     const apes::Stage1Config stack = apes::paper::stage1_preset(preset, "stack");
     CHECK(stack.high_depth == 5);
     CHECK(stack.prior_validity_flags == "keep");
+    CHECK(stack.policy_validity_flags == "keep");
     CHECK(!apes::paper::stage1_problem(stack, "stack"));
     CHECK(apes::paper::stage1_problem(stack, "corridor"));
     CHECK(apes::paper::stage1_problem(apes::paper::stage1_preset(preset, "corridor"), "maze"));

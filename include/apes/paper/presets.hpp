@@ -45,9 +45,10 @@ inline Stage1Config stage1_preset(std::string_view name, std::string_view env) {
                 "stage1 preset");
   Stage1Config c = apes::stage1_preset(name);
   c.high_depth = *depth;  // CorridorMaze's is the generic preset's already
-  // CorridorMaze's priors see the paper's zero padding alone, without the validity flags
-  // (docs/fidelity.md section 8: the rule declared before its runs kept the paper's reading).
-  if (env == "corridor") c.prior_validity_flags = "drop";
+  // CorridorMaze's networks see the paper's zero padding alone, without the validity flags: the
+  // priors since docs/fidelity.md section 8, pi^H and pi^L since section 9 (the rules declared
+  // before their runs kept the paper's reading).
+  if (env == "corridor") c.prior_validity_flags = c.policy_validity_flags = "drop";
   if (env == "stack") {
     // Appendix D, table "Behavioural Cloning Setup" (Stack column), section 5.1: pi^H's depth 5,
     // 17,500 episodes of the two-block source tasks (35 steps each).
@@ -116,6 +117,9 @@ inline Stage2TaskValues stage2_task_values(std::string_view task) {
 inline Stage2Config stage2_preset(std::string_view name, std::string_view task,
                                   bool with_prior = true) {
   Stage2Config c = apes::stage2_preset(name, task, stage2_task_values(task), with_prior);
+  // CorridorMaze's tasks: stage 2's new policy and critic see the paper's zero padding alone
+  // (docs/fidelity.md section 9). Stack's keep the flags.
+  if (task == "sparse-2" || task == "semi-sparse-4") c.validity_flags = "drop";
   if (name == "quick" && task == "blocks-4") {
     // docs/stack.md: the paper's 1.5e5 env steps (issue 30 section 3), with four update rounds
     // per 65-step episode (one every 16 env steps): about 5 minutes of one core a run.
