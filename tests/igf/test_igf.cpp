@@ -71,6 +71,24 @@ TEST_CASE("layouts name every dimension with its part, component and lag") {
   CHECK(igf::Input<igf::Attention<igf::History<20>>, E>::layout() == h20);
 }
 
+TEST_CASE("validity_columns lists exactly the columns whose layout names a validity flag") {
+  CHECK(igf::validity_columns<igf::State, E>().empty());
+  CHECK(igf::validity_columns<igf::None, E>().empty());
+  const auto h1 = igf::validity_columns<igf::History<1>, E>();
+  REQUIRE(h1.size() == 1);
+  CHECK(h1[0] == 6);
+  const auto cols = igf::validity_columns<igf::History<20>, E>();
+  const auto layout = igf::Input<igf::History<20>, E>::layout();
+  CHECK(cols.size() == 20);  // one flag per lag
+  std::size_t next = 0;
+  for (std::size_t j = 0; j < layout.size(); ++j) {
+    const bool listed = next < cols.size() && cols[next] == static_cast<apes::Index>(j);
+    CHECK(listed == (layout[j].part == InputPart::valid));
+    if (listed) ++next;
+  }
+  CHECK(next == cols.size());
+}
+
 TEST_CASE("each gating function writes what its layout names for a stored episode") {
   const Episode ep = expert_episode(5);
   const std::size_t t = 3;

@@ -102,13 +102,7 @@ Stage2<E, PolicySpec, FlatSpec, M>::Stage2(const Stage2Config& config, const typ
                   algo::CriticConfig{algo::actor_detail::to_index(config.critic_hidden),
                                      config.q_lr, config.tau, config.q_grad_clip},
                   init);
-  if (config.validity_flags == "drop") {
-    if constexpr ((igf::input_size_v<CriticIgf, E>) > 0) {
-      const auto dims = igf::Input<CriticIgf, E>::layout();
-      for (std::size_t j = 0; j < dims.size(); ++j)
-        if (dims[j].part == InputPart::valid) critic_flag_cols_.push_back(static_cast<Index>(j));
-    }
-  }
+  if (config.validity_flags == "drop") critic_flag_cols_ = igf::validity_columns<CriticIgf, E>();
   trainable_ = actor_.trainable();
   batch_.template add_input<HighIgf>();
   batch_.template add_input<LowIgf>();

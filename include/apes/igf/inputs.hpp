@@ -31,6 +31,7 @@
 #include <string>
 #include <string_view>
 #include <type_traits>
+#include <vector>
 
 #include "apes/core/error.hpp"
 #include "apes/core/math.hpp"
@@ -248,6 +249,19 @@ std::array<Real, input_size_v<G, E>> input_scale() {
       bound = std::max(std::abs(E::action_low[d.component]), std::abs(E::action_high[d.component]));
     if (!(bound > 0)) throw Error("igf::input_scale: a dimension's scale is not positive", name<G>());
     out[i] = Real(1) / bound;
+  }
+  return out;
+}
+
+/// The columns of G's input on E that hold validity flags, in order (empty when there are none):
+/// what `validity_flags` / `policy_validity_flags` "drop" zero (docs/fidelity.md section 9).
+template <Igf G, Environment E>
+std::vector<Index> validity_columns() {
+  std::vector<Index> out;
+  if constexpr ((input_size_v<G, E>) > 0) {
+    const auto dims = Input<G, E>::layout();
+    for (std::size_t j = 0; j < dims.size(); ++j)
+      if (dims[j].part == InputPart::valid) out.push_back(static_cast<Index>(j));
   }
   return out;
 }

@@ -66,11 +66,11 @@ class Gate {
   Gate() = default;
   Gate(const std::string& name, const ModuleConfig& config) {
     std::vector<bool> flags;  // true at the validity flags, when they are dropped
-    if constexpr (size > 0) {
-      if (config.drop_validity_flags) {
-        const auto dims = igf::Input<G, E>::layout();
-        for (const InputDim& d : dims) flags.push_back(d.part == InputPart::valid);
-        if (std::find(flags.begin(), flags.end(), true) == flags.end()) flags.clear();
+    if (config.drop_validity_flags) {
+      const auto cols = igf::validity_columns<G, E>();
+      if (!cols.empty()) {
+        flags.assign(static_cast<std::size_t>(size), false);
+        for (const Index j : cols) flags[static_cast<std::size_t>(j)] = true;
       }
     }
     if constexpr (attentive) mask_ = igf::Mask<S>(size, name + ".mask", config.mask_form, flags);
