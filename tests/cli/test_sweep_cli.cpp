@@ -44,6 +44,7 @@ fs::path sweep_scratch(const std::string& name) {
 
 fs::path write_spec(const fs::path& dir, const std::string& name, const std::string& text) {
   fs::create_directories(dir);
+  apes::test::remove_at_exit(dir);
   const fs::path p = dir / (name + ".json");
   std::ofstream(p) << text;
   return p;
@@ -212,6 +213,7 @@ TEST_CASE(
   const fs::path& reference = reference_sweep();
   const fs::path d = sweep_scratch("killed");
   const fs::path spec = write_spec(sweep_scratch("killed-spec"), "t", kSpec);
+  apes::test::remove_at_exit(d.string() + ".log");
   const pid_t pid =
       spawn_sweep({spec.string(), "--out", d.string(), "--jobs", "1"}, d.string() + ".log");
   // Kill it once the first stage-2 run has written a training state (or, on a fast machine,

@@ -10,6 +10,7 @@
 #include <string_view>
 #include <vector>
 
+#include "../support/files.hpp"
 #include "apes/algo.hpp"
 #include "apes/env/corridor_maze.hpp"
 #include "apes/methods.hpp"
@@ -107,6 +108,7 @@ TEST_CASE("the frozen-low actor loads pi^L from stage 1 and trains pi^H only") {
   const auto dir =
       std::filesystem::temp_directory_path() / ("apes-test-compose-" + std::to_string(::getpid()));
   std::filesystem::create_directories(dir);
+  apes::test::remove_at_exit(dir);
   apes::nn::save_parameters(dir / "pi_l.params", source.net().low().all_parameters(), {});
   apes::Stage1Modules stage1;
   stage1.checkpoint = dir;

@@ -12,6 +12,7 @@
 #include <type_traits>
 #include <vector>
 
+#include "../support/files.hpp"
 #include "apes/algo.hpp"
 #include "apes/env/corridor_maze.hpp"
 #include "apes/methods.hpp"
@@ -29,6 +30,7 @@ std::filesystem::path train_and_save(Stage1Trainer& t, const std::string& name) 
   t.train();
   const auto dir = std::filesystem::temp_directory_path() / (name + "-" + std::to_string(getpid()));
   std::filesystem::remove_all(dir);
+  apes::test::remove_at_exit(dir);
   t.save_checkpoint(dir);
   return dir;
 }

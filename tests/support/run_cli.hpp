@@ -97,10 +97,12 @@ inline void check_same_files(const std::filesystem::path& dir,
   }
 }
 
-/// A fresh, empty scratch directory under the temporary directory.
+/// A fresh, empty scratch directory under the temporary directory, removed when the test process
+/// exits (remove_at_exit).
 inline std::filesystem::path scratch(const std::string& name) {
   auto p = std::filesystem::temp_directory_path() / ("apes-test-" + name);
   std::filesystem::remove_all(p);
+  remove_at_exit(p);
   return p;
 }
 
