@@ -1,5 +1,6 @@
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <cstring>
 #include <string>
 #include <vector>
 
@@ -163,5 +164,65 @@ TEST_CASE("Adam split over two threads gives the one-thread result bit for bit")
       CHECK(a1.second_moments()[i] == a2.second_moments()[i]);
     }
     CHECK(one[0].value != Matrix<float>::Zero(300, 300));
+  }
+}
+
+TEST_CASE("Adam at AVX-512's width gives the AVX2 width's bits for every length and tail") {
+  using apes::ad::GemmKernel;
+  using apes::ad::set_gemm_kernel;
+  if (!set_gemm_kernel(GemmKernel::avx512)) {
+    WARN("this CPU or build has no AVX-512 path: nothing to compare");
+    return;
+  }
+  // Every length 1 .. 40 (tails of 0 .. 15 scalars after whole 16-lane packets), lengths around
+  // a chunk (512) and a parameter of several chunks, with gradients over nine orders of magnitude.
+  std::vector<Index> sizes;
+  for (Index n = 1; n <= 40; ++n) sizes.push_back(n);
+  for (Index n : {511, 512, 513, 1000, 1551}) sizes.push_back(n);
+  const AdamConfig configs[] = {
+      {.lr = 0.01},
+      {.lr = 0.01, .weight_decay = 0.1},
+      {.lr = 0.01, .weight_decay = 0.1, .decoupled_weight_decay = true},
+      {.lr = 3e-4, .beta1 = 0.5, .beta2 = 0.9, .eps = 1e-4}};
+  for (const AdamConfig& config : configs) {
+    INFO("weight decay " << config.weight_decay << " decoupled " << config.decoupled_weight_decay
+                         << " lr " << config.lr);
+    std::vector<Parameter<float>> wide, narrow;
+    wide.reserve(sizes.size());
+    narrow.reserve(sizes.size());
+    ParameterList<float> lw, ln;
+    for (std::size_t i = 0; i < sizes.size(); ++i) {
+      Matrix<float> init(1, sizes[i]);
+      for (Index j = 0; j < init.size(); ++j) init.data()[j] = std::cos(0.37f * float(j + i));
+      wide.emplace_back("p" + std::to_string(i), init);
+      narrow.emplace_back("p" + std::to_string(i), init);
+    }
+    for (std::size_t i = 0; i < sizes.size(); ++i) {
+      lw.push_back(&wide[i]);
+      ln.push_back(&narrow[i]);
+    }
+    const Matrix<float> before = wide.back().value;
+    Adam<float> aw(config), an(config);
+    for (int t = 0; t < 5; ++t) {
+      for (std::size_t i = 0; i < sizes.size(); ++i)
+        for (Index j = 0; j < sizes[i]; ++j) {
+          const float scale = std::pow(10.0f, float((j + 3 * t) % 10) - 6.0f);
+          wide[i].grad.data()[j] = narrow[i].grad.data()[j] =
+              scale * std::sin(0.11f * float(j) + float(t + i));
+        }
+      REQUIRE(set_gemm_kernel(GemmKernel::avx512));
+      aw.step(lw);
+      REQUIRE(set_gemm_kernel(GemmKernel::avx2));
+      an.step(ln);
+    }
+    REQUIRE(set_gemm_kernel(GemmKernel::automatic));
+    for (std::size_t i = 0; i < sizes.size(); ++i) {
+      INFO("size " << sizes[i]);
+      CHECK(std::memcmp(wide[i].value.data(), narrow[i].value.data(),
+                        sizeof(float) * std::size_t(sizes[i])) == 0);
+      CHECK(aw.first_moments()[i] == an.first_moments()[i]);
+      CHECK(aw.second_moments()[i] == an.second_moments()[i]);
+    }
+    CHECK(wide.back().value != before);  // the steps moved the weights
   }
 }

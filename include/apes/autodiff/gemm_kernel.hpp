@@ -37,6 +37,16 @@
     (defined(__GNUC__) || defined(__clang__)) && !defined(EIGEN_DONT_VECTORIZE)
 #include <immintrin.h>
 #define APES_AD_OWN_GEMM 1
+// Everything between APES_AVX512_BEGIN and APES_AVX512_END is compiled for AVX-512F, whatever
+// the build's -march; it runs only where cpu_has_avx512f() (the kernels here, nn::Adam's floats).
+#if defined(__clang__)
+#define APES_AVX512_BEGIN \
+  _Pragma("clang attribute push(__attribute__((target(\"avx512f\"))), apply_to = function)")
+#define APES_AVX512_END _Pragma("clang attribute pop")
+#else
+#define APES_AVX512_BEGIN _Pragma("GCC push_options") _Pragma("GCC target(\"avx512f\")")
+#define APES_AVX512_END _Pragma("GCC pop_options")
+#endif
 #if defined(__clang__)
 #define APES_UNROLL _Pragma("unroll")
 #else
@@ -161,11 +171,16 @@ struct AStride {
 /// One packet of 8 (AVX) or 4 (SSE, with FMA) floats: Eigen's Packet8f and Packet4f.
 struct Lanes8 {
   using T = __m256;
+  static constexpr Index width = 8;
   static T zero() { return _mm256_setzero_ps(); }
   static T load(const float* p) { return _mm256_loadu_ps(p); }
   static T set1(float x) { return _mm256_set1_ps(x); }
   static T fma(T a, T b, T c) { return _mm256_fmadd_ps(a, b, c); }
   static T add(T a, T b) { return _mm256_add_ps(a, b); }
+  static T mul(T a, T b) { return _mm256_mul_ps(a, b); }
+  static T sub(T a, T b) { return _mm256_sub_ps(a, b); }
+  static T div(T a, T b) { return _mm256_div_ps(a, b); }
+  static T sqrt(T a) { return _mm256_sqrt_ps(a); }
   static void store(float* p, T x) { _mm256_storeu_ps(p, x); }
 };
 struct Lanes4 {
@@ -269,12 +284,7 @@ struct Lanes : Lanes8 {
 #include "apes/autodiff/gemm_tile-inl.hpp"
 }  // namespace avx2
 
-#if defined(__clang__)
-#pragma clang attribute push(__attribute__((target("avx512f"))), apply_to = function)
-#else
-#pragma GCC push_options
-#pragma GCC target("avx512f")
-#endif
+APES_AVX512_BEGIN
 namespace avx512 {
 struct Lanes {
   using T = __m512;
@@ -286,6 +296,10 @@ struct Lanes {
   static T load_last(Mask m, const float* p) { return _mm512_maskz_loadu_ps(m, p); }
   static T set1(float x) { return _mm512_set1_ps(x); }
   static T fma(T a, T b, T c) { return _mm512_fmadd_ps(a, b, c); }
+  static T mul(T a, T b) { return _mm512_mul_ps(a, b); }
+  static T sub(T a, T b) { return _mm512_sub_ps(a, b); }
+  static T div(T a, T b) { return _mm512_div_ps(a, b); }
+  static T sqrt(T a) { return _mm512_sqrt_ps(a); }
   static void store(float* p, T x) { _mm512_storeu_ps(p, x); }
   static void store_last(Mask m, float* p, T x) { _mm512_mask_storeu_ps(p, m, x); }
 };
@@ -351,11 +365,7 @@ inline Index paired_rows(Index m, Index kn, const float* a, Index lda, const flo
   return groups;
 }
 }  // namespace avx512
-#if defined(__clang__)
-#pragma clang attribute pop
-#else
-#pragma GCC pop_options
-#endif
+APES_AVX512_END
 
 /// Columns [j0, j0 + width of L) of C, every row, by Eigen's 1-packet or half-packet path.
 /// With `paired` (the AVX-512 kernel, 8-lane packets, A as stored) the split rows go to

@@ -15,10 +15,12 @@
 #include <cmath>
 #include <cstdint>
 #include <string>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
 #include "apes/autodiff/gemm.hpp"
+#include "apes/autodiff/gemm_kernel.hpp"
 #include "apes/core/error.hpp"
 #include "apes/core/math.hpp"
 #include "apes/core/types.hpp"
@@ -34,6 +36,58 @@ struct AdamConfig {
   double weight_decay = 0;              ///< off by default
   bool decoupled_weight_decay = false;  ///< false: L2 added to the gradient; true: AdamW
 };
+
+namespace detail {
+
+/// One step's constants, as Adam::run_chunks uses them.
+struct AdamScalars {
+  float b1, c1, b2, c2, step_size, inv_sqrt_bc2, eps, wd, decay;
+};
+
+/// Adam's update of one float, in explicit operations: with d = decay, wd, c1 = 1 - b1,
+/// c2 = 1 - b2, inv = 1 / sqrt(1 - b2^t), step = lr / (1 - b1^t),
+///   w <- w d (decoupled);  g <- fma(wd, w, g) (coupled);
+///   m <- fma(c1, g, b1 m);  v <- fma(c2, g g, b2 v);  w <- w - (step m) / fma(sqrt(v), inv, eps).
+/// These are the fused multiply-adds GCC made of the Eigen expressions run_chunks used before
+/// (GCC contracts a * b + c * d into fma(c, d, a * b)), so the bits are those runs'; written out,
+/// they no longer depend on what the optimiser contracts.
+inline void adam_scalar(float& w, float g, float& m, float& v, const AdamScalars& s, bool coupled,
+                        bool decoupled) {
+  if (decoupled) w *= s.decay;
+  if (coupled) g = std::fma(s.wd, w, g);
+  m = std::fma(s.c1, g, s.b1 * m);
+  v = std::fma(s.c2, g * g, s.b2 * v);
+  w = w - (s.step_size * m) / std::fma(std::sqrt(v), s.inv_sqrt_bc2, s.eps);
+}
+
+#ifdef APES_AD_OWN_GEMM
+namespace adam_avx2 {
+using Lanes = ad::detail::Lanes8;
+#include "apes/nn/adam_lanes-inl.hpp"
+}  // namespace adam_avx2
+
+APES_AVX512_BEGIN
+namespace adam_avx512 {
+using Lanes = ad::detail::avx512::Lanes;
+#include "apes/nn/adam_lanes-inl.hpp"
+}  // namespace adam_avx512
+APES_AVX512_END
+#endif
+
+/// Adam's update of n floats: 16 lanes where the products run at AVX-512 (ad::gemm_kernel()),
+/// 8 lanes, then one by one, every scalar by adam_scalar's operations.
+inline void adam_floats(float* w, const float* g, float* m, float* v, Index n, const AdamScalars& s,
+                        bool coupled, bool decoupled) {
+  Index i = 0;
+#ifdef APES_AD_OWN_GEMM
+  if (ad::gemm_kernel() == ad::GemmKernel::avx512)
+    i = adam_avx512::update(w, g, m, v, n, s, coupled, decoupled);
+  i += adam_avx2::update(w + i, g + i, m + i, v + i, n - i, s, coupled, decoupled);
+#endif
+  for (; i < n; ++i) adam_scalar(w[i], g[i], m[i], v[i], s, coupled, decoupled);
+}
+
+}  // namespace detail
 
 template <class S>
 class Adam {
@@ -150,32 +204,41 @@ class Adam {
     }
   }
 
-  /// Updates chunks [lo, hi) of the laid-out parameters. Chunk by chunk, so each chunk of the four
-  /// arrays is still in L1 for the next of the three passes (a 512 x 512 layer's are 4 MiB
-  /// together, more than L2). A chunk starts at a multiple of 16 scalars of an aligned array, so
-  /// every element is computed by the same (packet or scalar) code as in one pass over the whole
-  /// array: the same bits.
+  /// Updates chunks [lo, hi) of the laid-out parameters. Floats take one pass of explicit
+  /// operations (detail::adam_floats), whose bits do not depend on the lane a scalar falls in.
+  /// Other types take Eigen's three passes chunk by chunk, so each chunk of the four arrays is
+  /// still in L1 for the next pass (a 512 x 512 layer's are 4 MiB together, more than L2); a
+  /// chunk starts at a multiple of 16 scalars of an aligned array, so every element is computed
+  /// by the same (packet or scalar) code as in one pass over the whole array: the same bits.
   void run_chunks(Index lo, Index hi) {
     const bool coupled = config_.weight_decay > 0 && !config_.decoupled_weight_decay;
     const bool decoupled = config_.weight_decay > 0 && config_.decoupled_weight_decay;
+    [[maybe_unused]] const detail::AdamScalars scalars{
+        float(b1_),           float(S(1) - b1_), float(b2_), float(S(1) - b2_), float(step_size_),
+        float(inv_sqrt_bc2_), float(eps_),       float(wd_), float(decay_)};
     for (const Slice& sl : slices_) {
       const Index n = (sl.size + kChunk - 1) / kChunk;
       const Index from = std::max(lo, sl.first_chunk), to = std::min(hi, sl.first_chunk + n);
       for (Index c = from; c < to; ++c) {
         const Index k = (c - sl.first_chunk) * kChunk;
         const Index len = std::min(kChunk, sl.size - k);
-        Eigen::Map<Array> wk(sl.w + k, len), mk(sl.m + k, len), vk(sl.v + k, len);
-        const Eigen::Map<const Array> gk(sl.g + k, len);
-        if (decoupled) wk *= decay_;
-        if (coupled) {
-          const auto gd = gk + wd_ * wk;
-          mk = b1_ * mk + (S(1) - b1_) * gd;
-          vk = b2_ * vk + (S(1) - b2_) * gd.square();
+        if constexpr (std::is_same_v<S, float>) {
+          detail::adam_floats(sl.w + k, sl.g + k, sl.m + k, sl.v + k, len, scalars, coupled,
+                              decoupled);
         } else {
-          mk = b1_ * mk + (S(1) - b1_) * gk;
-          vk = b2_ * vk + (S(1) - b2_) * gk.square();
+          Eigen::Map<Array> wk(sl.w + k, len), mk(sl.m + k, len), vk(sl.v + k, len);
+          const Eigen::Map<const Array> gk(sl.g + k, len);
+          if (decoupled) wk *= decay_;
+          if (coupled) {
+            const auto gd = gk + wd_ * wk;
+            mk = b1_ * mk + (S(1) - b1_) * gd;
+            vk = b2_ * vk + (S(1) - b2_) * gd.square();
+          } else {
+            mk = b1_ * mk + (S(1) - b1_) * gk;
+            vk = b2_ * vk + (S(1) - b2_) * gk.square();
+          }
+          wk -= step_size_ * mk / (math::sqrt(vk) * inv_sqrt_bc2_ + eps_);
         }
-        wk -= step_size_ * mk / (math::sqrt(vk) * inv_sqrt_bc2_ + eps_);
       }
     }
   }
