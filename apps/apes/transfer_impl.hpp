@@ -208,6 +208,44 @@ class Metrics {
   std::string text_;  // every byte of the file
 };
 
+/// --from's environment settings against this run's, where E records every run's settings
+/// (EnvironmentSettings::kAlwaysRecorded: CorridorMaze, whose stage-1 DIR/env.json is absent
+/// exactly for kUnrecorded's settings). Stage 2 takes its settings from --env-set, not from the
+/// stage-1 run, so a stage-1 run made under other settings (a run made before CorridorMaze's
+/// literal "0, otherwise" became the default, say) would be transferred into another environment
+/// without a word. Without --env-set that is refused, naming both; with --env-set it is the
+/// user's choice, said on stderr.
+template <class E>
+void check_stage1_settings(const std::string& from, const nlohmann::json& settings,
+                           bool env_set_given) {
+  if constexpr (EnvironmentSettings<E>::kAlwaysRecorded) {
+    const std::filesystem::path file = std::filesystem::path(from) / "env.json";
+    nlohmann::json stage1;  // null: no env.json, so kUnrecorded's settings
+    if (std::filesystem::exists(file)) {
+      try {
+        stage1 = io::read_json(file);
+      } catch (const Error& e) {
+        throw UsageError(std::string("--from ") + e.what());
+      }
+    }
+    if (stage1 == settings) return;
+    const auto describe = [](const nlohmann::json& j) {
+      return j.is_null() ? std::string(EnvironmentSettings<E>::kUnrecorded) : j.dump();
+    };
+    if (env_set_given) {
+      std::fprintf(stderr,
+                   "apes transfer: note: the stage-1 run %s was made with %s; this run uses %s "
+                   "(--env-set)\n",
+                   from.c_str(), describe(stage1).c_str(), describe(settings).c_str());
+      return;
+    }
+    throw UsageError("--from " + from + ": the stage-1 run was made with " + describe(stage1) +
+                     (stage1.is_null() ? " (it has no env.json)" : " (its env.json)") +
+                     ", but this run would use the defaults " + describe(settings) +
+                     "; give --env-set to choose: the stage-1 run's settings, or these on purpose");
+  }
+}
+
 }  // namespace transfer_detail
 
 /// Stage 2 of method M on environment E (named o.env) with pi^H's and the critic's history depth
@@ -237,6 +275,9 @@ nlohmann::json transfer_on(const TransferOptions& o) {
   const io::CheckpointKind state_kind = transfer_detail::state_kind(o.env);
   // The environment the trainer copies for every episode: E's defaults and --env-set.
   const E environment = EnvironmentSettings<E>::make(o.env_sets, o.env);
+  if (needs_stage1)
+    transfer_detail::check_stage1_settings<E>(o.from, EnvironmentSettings<E>::json(environment),
+                                              !o.env_sets.empty());
   nlohmann::json run_info = {
       {"method", o.method},
       {"env", o.env},

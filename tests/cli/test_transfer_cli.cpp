@@ -159,6 +159,22 @@ TEST_CASE(
   CHECK(r0.code == 2);
   CHECK(has(r0.out, "records no env_settings, so the run was made with --env-set otherwise=stay"));
   CHECK(cli(args + "'" + t0.string() + "' --resume --env-set otherwise=stay").code == 0);
+  // A stage-1 run of other settings than this run's defaults: refused without --env-set, naming
+  // both and writing nothing; with --env-set it is the user's choice, said on stderr.
+  const auto mix = scratch("literal-mix");
+  const std::string from_stay =
+      "transfer --task sparse-2 --method apes-h1 --preset smoke --seed 3 --from '" + bc.string() +
+      "' --out '" + mix.string() + "'";
+  const auto m0 = cli(from_stay);
+  INFO(m0.out);
+  CHECK(m0.code == 2);
+  CHECK(has(m0.out, "the stage-1 run was made with --env-set otherwise=stay"));
+  CHECK(has(m0.out, "give --env-set to choose"));
+  CHECK(!std::filesystem::exists(mix / "run.json"));
+  const auto m1 = cli(from_stay + " --env-set otherwise=hallway");
+  CHECK(m1.code == 0);
+  CHECK(has(m1.out, "note: the stage-1 run"));
+  CHECK(cli(from_stay + " --overwrite --env-set otherwise=stay").code == 0);
   const auto b0 = cli("bc --preset smoke --seed 2 --resume --out '" + bc.string() + "'");
   CHECK(b0.code == 2);
   CHECK(has(b0.out, "has no env.json, so it was made with --env-set otherwise=stay"));
@@ -180,7 +196,7 @@ TEST_CASE(
     CHECK(has(b.out, message));
     CHECK(!std::filesystem::exists(bad / "run.json"));
   }
-  for (const auto& d : {bc, t1, t0, bad}) std::filesystem::remove_all(d);
+  for (const auto& d : {bc, t1, t0, bad, mix}) std::filesystem::remove_all(d);
 }
 
 TEST_CASE("apes run refuses a stage 1 of another seed or preset, and --overwrite replaces it") {
