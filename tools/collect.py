@@ -5,7 +5,7 @@ sweep's layout.
 
     python3 tools/collect.py SWEEP_DIR RESULTS_DIR [--stage1-checkpoints]
 
-Copies every finished run's result.json, config.json and run.json (and stage 1's attention.json and checksums.json,
+Copies every finished run's result.json, config.json and run.json (and stage 1's attention.json, checksums.json and env.json,
 stage 2's metrics.csv: its training progress, about 30 KB a quick run),
 and the sweep's sweep-<name>.json and spec-<name>.json. A run without result.json is left out.
 Each file is written atomically; files of runs already in RESULTS_DIR are replaced by the sweep's.
@@ -22,8 +22,10 @@ import os
 import shutil
 import sys
 
-# checksums.json: stage 1's list of its files' checksums, which `apes transfer --from` checks.
-KEEP = ("result.json", "config.json", "run.json", "attention.json", "metrics.csv", "checksums.json")
+# checksums.json: stage 1's list of its files' checksums, which `apes transfer --from` checks;
+# env.json: stage 1's environment settings, which `apes transfer --from` compares with its own.
+KEEP = ("result.json", "config.json", "run.json", "attention.json", "metrics.csv", "checksums.json",
+        "env.json")
 
 
 def copy(src, dst):

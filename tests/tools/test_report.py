@@ -67,6 +67,7 @@ def make_sweep(d, preset="quick"):
               {"env": "corridor", "preset": preset, "seed": s, "priors": priors,
                "updates": 100, "train_seconds": 10.0 + s})
         write(os.path.join(run, "config.json"), {"seed": s})
+        write(os.path.join(run, "env.json"), {"otherwise": "hallway", "w": 0.9})
         shutil.copyfile(ATTENTION, os.path.join(run, "attention.json"))
         os.makedirs(os.path.join(run, "checkpoint"))
         with open(os.path.join(run, "checkpoint", "pi_l.params"), "wb") as f:
@@ -394,6 +395,8 @@ class CollectTest(unittest.TestCase):
                           for p, _, fs in os.walk(results) for f in fs)
             self.assertIn("sweep-demo.json", kept)
             self.assertIn("bc/corridor/seed-0/attention.json", kept)
+            # the environment's settings: `apes transfer --from` compares them with its own
+            self.assertIn("bc/corridor/seed-0/env.json", kept)
             self.assertFalse([k for k in kept if "checkpoint" in k or "/state/" in k], kept)
             self.assertFalse([k for k in kept if "seed-3" in k], "unfinished run collected")
             outs = []
